@@ -1,7 +1,11 @@
 """sb3-sbd: skill behavior diversification and skill composition on Stable-Baselines3."""
 
 from sb3_sbd.envs import register_envs
+from sb3_sbd.primitives import FrozenPrimitive, as_primitive
+from sb3_sbd.sac_sbd import SACSBD
 
 register_envs()
 
 __version__ = "0.1.0"
+
+__all__ = ["SACSBD", "FrozenPrimitive", "__version__", "as_primitive", "register_envs"]

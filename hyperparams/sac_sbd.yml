@@ -1,0 +1,59 @@
+# RL Zoo hyperparameters of SAC-SBD primitives (paper, Table 3): lr 3e-4, batch 256, gamma 0.99, tau 0.005,
+# 50 gradient steps after each episode, a replay buffer of 1000 episodes; diversity 0.01 for pick, 0.1 elsewhere.
+# The default config of `rl_zoo3 train --algo sac_sbd` (see sb3_sbd/zoo.py).
+default: &defaults
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  learning_rate: !!float 3e-4
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.005
+  buffer_size: 100000  # 1000 episodes of 100 steps
+  learning_starts: 1000
+  train_freq: [1, "episode"]
+  gradient_steps: 50
+  latent_dim: 5
+  diversity_coef: 0.1
+
+JacoPick-v0:
+  <<: *defaults
+  diversity_coef: 0.01
+
+JacoPlaceCenter-v0:
+  <<: *defaults
+
+JacoPlaceTowardsArm-v0:
+  <<: *defaults
+
+JacoPush-v0:
+  <<: *defaults
+
+JacoPickPushPlace-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e6
+  buffer_size: 150000  # 1000 episodes of 150 steps
+
+JacoBarMoving-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e6
+
+AntMove-v0: &ant
+  <<: *defaults
+  n_timesteps: !!float 5e5
+  buffer_size: 200000  # 1000 episodes of 200 steps
+
+AntMoveUp-v0:
+  <<: *ant
+
+AntMoveDown-v0:
+  <<: *ant
+
+AntMoveLeft-v0:
+  <<: *ant
+
+AntMoveRight-v0:
+  <<: *ant
+
+AntPush-v0:
+  <<: *ant
+  n_timesteps: !!float 1e6

@@ -1,0 +1,205 @@
+"""Frozen primitives: a trained SACSBD actor, deterministic, in plain NumPy, for composition."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.save_util import load_from_zip_file
+from torch import nn
+
+from sb3_sbd.save_util import read_sacsbd_metadata
+
+if TYPE_CHECKING:
+    from sb3_sbd.sac_sbd import SACSBD
+
+_ACTIVATIONS = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
+_FORMAT = "sb3-sbd-primitive-1"
+
+
+class FrozenPrimitive:
+    """
+    The deterministic actor of a trained SACSBD primitive, evaluated with NumPy: ``act(obs, z)`` returns the
+    tanh-squashed mean action, scaled to the action space, without gradients, SB3 preprocessing or torch calls,
+    because composition calls it every env step for every agent. Critics, discriminator and optimizers are left
+    behind (SPEC 3: "actor weights only").
+
+    :param weights: ``[(W, b), ...]`` of the hidden layers then the mean layer, ``W`` of shape (out, in)
+    :param observation_space: the environment observation space the primitive was trained on (without z)
+    :param action_space: its action space
+    :param latent_dim: size of the behavior embedding z
+    :param activation: name of the hidden activation (``"ReLU"`` or ``"Tanh"``)
+    :param metadata: free-form facts about the primitive (env id, diversity coefficient, ...)
+    """
+
+    def __init__(
+        self,
+        weights: list[tuple[np.ndarray, np.ndarray]],
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        latent_dim: int,
+        activation: str = "ReLU",
+        metadata: dict[str, Any] | None = None,
+    ) -> None:
+        if activation not in _ACTIVATIONS:
+            raise ValueError(f"Unsupported activation {activation!r}: frozen primitives support {sorted(_ACTIVATIONS)}")
+        self.weights = [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in weights]
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.latent_dim = int(latent_dim)
+        self.activation = activation
+        self._act_fn = _ACTIVATIONS[activation]
+        self.metadata = dict(metadata or {})
+        in_dim = self.weights[0][0].shape[1]
+        obs_dim, act_dim = observation_space.shape[0], action_space.shape[0]
+        if in_dim != obs_dim + self.latent_dim or self.weights[-1][0].shape[0] != act_dim:
+            raise ValueError(
+                f"Actor weights map {in_dim} -> {self.weights[-1][0].shape[0]}, but the spaces ask for "
+                f"obs {obs_dim} + z {self.latent_dim} -> action {act_dim}"
+            )
+        self._low = action_space.low.astype(np.float64)
+        self._half_range = 0.5 * (action_space.high - action_space.low).astype(np.float64)
+
+    @property
+    def obs_dim(self) -> int:
+        return int(self.observation_space.shape[0])
+
+    @property
+    def action_dim(self) -> int:
+        return int(self.action_space.shape[0])
+
+    def act(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """
+        Deterministic action for observation(s) and behavior embedding(s).
+
+        :param obs: shape (obs_dim,) or (n, obs_dim), the environment observation without z
+        :param z: shape (latent_dim,) or (n, latent_dim)
+        :return: action(s) in the action space's bounds, shape (action_dim,) or (n, action_dim)
+        """
+        x = np.concatenate([np.asarray(obs, dtype=np.float64), np.asarray(z, dtype=np.float64)], axis=-1)
+        if x.shape[-1] != self.obs_dim + self.latent_dim:
+            raise ValueError(
+                f"act() got obs of shape {np.shape(obs)} and z of shape {np.shape(z)}; expected "
+                f"({self.obs_dim},) and ({self.latent_dim},)"
+            )
+        for w, b in self.weights[:-1]:
+            x = self._act_fn(x @ w.T + b)
+        w, b = self.weights[-1]
+        squashed = np.tanh(x @ w.T + b)
+        return (self._low + (squashed + 1.0) * self._half_range).astype(np.float32)
+
+    # ---------------------------------------------------------------- construction
+
+    @classmethod
+    def from_state_dict(
+        cls,
+        state_dict: dict[str, th.Tensor],
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        latent_dim: int,
+        activation: str = "ReLU",
+        metadata: dict[str, Any] | None = None,
+    ) -> FrozenPrimitive:
+        """Build from a SACSBD policy state dict (the keys ``actor.latent_pi.*`` and ``actor.mu.*``)."""
+        hidden = sorted(
+            {int(key.split(".")[2]) for key in state_dict if key.startswith("actor.latent_pi.") and key.endswith(".weight")}
+        )
+        if "actor.mu.weight" not in state_dict:
+            raise ValueError("The policy state dict has no actor mean layer (actor.mu): not a SAC actor")
+        names = [f"actor.latent_pi.{i}" for i in hidden] + ["actor.mu"]
+        weights = [(state_dict[f"{n}.weight"].cpu().numpy(), state_dict[f"{n}.bias"].cpu().numpy()) for n in names]
+        return cls(weights, observation_space, action_space, latent_dim, activation, metadata)
+
+    @classmethod
+    def from_model(cls, model: SACSBD, metadata: dict[str, Any] | None = None) -> FrozenPrimitive:
+        """Freeze the actor of a SACSBD model (a copy: training the model further does not change it)."""
+        if model.use_sde:
+            raise ValueError("Frozen primitives do not support gSDE actors (use_sde=True)")
+        info = {"diversity_coef": model.diversity_coef, "num_timesteps": model.num_timesteps, **(metadata or {})}
+        return cls.from_state_dict(
+            {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
+            model.observation_space,  # type: ignore[arg-type]
+            model.action_space,  # type: ignore[arg-type]
+            model.latent_dim,
+            _activation_name(model.policy.activation_fn),
+            info,
+        )
+
+    @classmethod
+    def load(cls, path: str | pathlib.Path) -> FrozenPrimitive:
+        """
+        Load a primitive from a SACSBD model zip (actor weights only are read into use) or from a file written by
+        :meth:`save` (``.npz``).
+        """
+        path = pathlib.Path(path)
+        if path.suffix == ".npz":
+            return cls._load_npz(path)
+        read_sacsbd_metadata(path)
+        data, params, _ = load_from_zip_file(path, device="cpu")
+        assert data is not None
+        policy_kwargs = data.get("policy_kwargs", {})
+        if policy_kwargs.get("use_sde", False):
+            raise ValueError(f"{path}: frozen primitives do not support gSDE actors (use_sde=True)")
+        activation = _activation_name(policy_kwargs.get("activation_fn", nn.ReLU))
+        info = {"diversity_coef": data["diversity_coef"], "num_timesteps": data.get("num_timesteps"), "source": str(path)}
+        return cls.from_state_dict(
+            params["policy"], data["observation_space"], data["action_space"], data["latent_dim"], activation, info
+        )
+
+    def save(self, path: str | pathlib.Path) -> None:
+        """Write the actor weights, spaces and metadata to a small ``.npz`` (no pickles)."""
+        header = {
+            "format": _FORMAT,
+            "latent_dim": self.latent_dim,
+            "activation": self.activation,
+            "n_layers": len(self.weights),
+            "metadata": self.metadata,
+        }
+        arrays: dict[str, np.ndarray] = {
+            "obs_low": self.observation_space.low,
+            "obs_high": self.observation_space.high,
+            "act_low": self.action_space.low,
+            "act_high": self.action_space.high,
+        }
+        for i, (w, b) in enumerate(self.weights):
+            arrays[f"w{i}"], arrays[f"b{i}"] = w.astype(np.float32), b.astype(np.float32)
+        np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)  # type: ignore[arg-type]
+
+    @classmethod
+    def _load_npz(cls, path: pathlib.Path) -> FrozenPrimitive:
+        try:
+            with np.load(path, allow_pickle=False) as archive:
+                header = json.loads(str(archive["header"]))
+                if header.get("format") != _FORMAT:
+                    raise ValueError(f"{path} is not an sb3-sbd primitive file (format {header.get('format')!r})")
+                weights = [(archive[f"w{i}"], archive[f"b{i}"]) for i in range(header["n_layers"])]
+                obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=np.float32)
+                act_space = spaces.Box(archive["act_low"], archive["act_high"], dtype=np.float32)
+        except (OSError, KeyError, json.JSONDecodeError) as e:
+            raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {e}") from e
+        return cls(weights, obs_space, act_space, header["latent_dim"], header["activation"], header["metadata"])
+
+    def __repr__(self) -> str:
+        sizes = [w.shape[0] for w, _ in self.weights[:-1]]
+        return f"FrozenPrimitive(obs={self.obs_dim}, z={self.latent_dim}, action={self.action_dim}, hidden={sizes})"
+
+
+def _activation_name(activation_fn: type[nn.Module]) -> str:
+    return activation_fn.__name__
+
+
+def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> FrozenPrimitive:
+    """A ``FrozenPrimitive`` from a path (SACSBD zip or ``.npz``), a SACSBD model, or a frozen primitive."""
+    from sb3_sbd.sac_sbd import SACSBD
+
+    if isinstance(primitive, FrozenPrimitive):
+        return primitive
+    if isinstance(primitive, SACSBD):
+        return FrozenPrimitive.from_model(primitive)
+    if isinstance(primitive, (str, pathlib.Path)):
+        return FrozenPrimitive.load(primitive)
+    raise TypeError(f"Cannot make a primitive from {type(primitive).__name__}: give a path, a SACSBD model or a FrozenPrimitive")

@@ -1,0 +1,57 @@
+"""
+Import hook that plugs sb3-sbd into RL Zoo (``rl_zoo3 train/enjoy --algo sac_sbd``), loaded at interpreter start by
+``sb3_sbd_zoo.pth``. It imports only the standard library; sb3_sbd itself is imported once rl_zoo3 is. Errors are
+not swallowed: if sb3_sbd fails to import, importing rl_zoo3 fails with the cause. Set ``SB3_SBD_NO_ZOO_HOOK=1`` to
+turn the hook off.
+"""
+
+from __future__ import annotations
+
+import importlib.abc
+import importlib.machinery
+import os
+import sys
+from types import ModuleType
+
+_TARGETS = {"rl_zoo3.utils": "register_algos", "rl_zoo3.exp_manager": "patch_experiment_manager"}
+
+
+class _PostImportLoader(importlib.abc.Loader):
+    def __init__(self, loader: importlib.abc.Loader, action: str) -> None:
+        self._loader = loader
+        self._action = action
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module: ModuleType) -> None:
+        self._loader.exec_module(module)
+        try:
+            import sb3_sbd.zoo as zoo
+        except ImportError as e:
+            raise ImportError(f"sb3-sbd's RL Zoo hook could not import sb3_sbd: {e}") from e
+        getattr(zoo, self._action)(module)
+
+
+class _ZooFinder(importlib.abc.MetaPathFinder):
+    def find_spec(self, fullname: str, path, target=None):  # type: ignore[no-untyped-def]
+        if fullname not in _TARGETS:
+            return None
+        for finder in sys.meta_path:
+            if finder is self or not hasattr(finder, "find_spec"):
+                continue
+            spec = finder.find_spec(fullname, path, target)
+            if spec is not None and spec.loader is not None:
+                spec.loader = _PostImportLoader(spec.loader, _TARGETS[fullname])  # type: ignore[arg-type]
+                return spec
+        return None
+
+
+def install() -> None:
+    """Put the finder on ``sys.meta_path`` (once)."""
+    if os.environ.get("SB3_SBD_NO_ZOO_HOOK") or any(isinstance(f, _ZooFinder) for f in sys.meta_path):
+        return
+    sys.meta_path.insert(0, _ZooFinder())
+
+
+install()
