@@ -82,6 +82,8 @@ class SACSBD(SAC):
             raise ValueError(f"diversity_coef must be a finite number >= 0, got {diversity_coef!r}")
         if kwargs.get("n_steps", 1) != 1:
             raise ValueError("SACSBD does not support n-step returns (n_steps must be 1)")
+        if hasattr(env, "observation_space"):
+            check_conditionable(env.observation_space)  # before SB3 suggests a policy SACSBD does not have
         self.latent_dim = int(latent_dim)
         self.diversity_coef = float(diversity_coef)
         self.bonus_mode = bonus_mode

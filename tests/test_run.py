@@ -1,0 +1,156 @@
+"""A tiny learn() for SACSBD and every option."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_sbd import SACSBD
+from sb3_sbd.buffers import LatentReplayBuffer
+from sb3_sbd.wrappers import DiversityReward, LatentVecEnv
+
+TINY = dict(learning_starts=50, batch_size=32, buffer_size=2000, seed=0)
+
+
+class SuccessEnv(gym.Env):
+    """Ten-step episodes; success when the summed actions end positive."""
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.total = 0.0
+        self.t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.total, self.t = 0.0, 0
+        return np.zeros(2, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        self.total += float(action[0])
+        done = self.t >= 10
+        info = {"is_success": self.total > 0} if done else {}
+        return np.array([self.total / 10, self.t / 10], dtype=np.float32), float(action[0]), False, done, info
+
+
+@pytest.mark.parametrize("bonus_mode", ["collection", "relabel"])
+@pytest.mark.parametrize("diversity_coef", [0.0, 0.1])
+def test_learn(bonus_mode, diversity_coef):
+    model = SACSBD("MlpPolicy", "Pendulum-v1", bonus_mode=bonus_mode, diversity_coef=diversity_coef, **TINY)
+    model.learn(200)
+    assert model.num_timesteps == 200
+    logged = model.logger.name_to_value
+    for key in ("train/discriminator_loss", "train/discriminator_log_likelihood", "train/diversity_bonus", "train/ent_coef"):
+        assert key in logged and np.isfinite(logged[key]), key
+    if diversity_coef == 0:
+        assert logged["train/diversity_bonus"] == 0.0
+
+
+def test_wrappers_follow_the_bonus_mode():
+    collection = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.1, **TINY)
+    assert isinstance(collection.env, DiversityReward)
+    assert isinstance(collection.env.venv, LatentVecEnv)
+    assert collection.replay_buffer.bonus_fn is None
+    relabel = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.1, bonus_mode="relabel", **TINY)
+    assert isinstance(relabel.env, LatentVecEnv)
+    assert isinstance(relabel.replay_buffer, LatentReplayBuffer) and relabel.replay_buffer.bonus_fn is not None
+    plain = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.0, **TINY)
+    assert isinstance(plain.env, LatentVecEnv), "diversity_coef=0: latent-conditioned SAC without any bonus"
+
+
+def test_collection_mode_stores_bonus_and_relabel_mode_adds_it_at_sampling():
+    # Before learning starts the actions are seeded random ones and the discriminator does not change, so the
+    # rewards stored with coefficient 0 are the env's own and the difference is exactly the bonus.
+    plain = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.0, **TINY).learn(50)
+    env_rewards = plain.replay_buffer.rewards[:50, 0]
+    for mode in ("collection", "relabel"):
+        model = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=1.0, bonus_mode=mode, **TINY).learn(50)
+        buffer = model.replay_buffer
+        batch = buffer._get_samples(np.arange(50))
+        bonus = model._bonus(batch.next_observations).detach().numpy()
+        assert np.abs(bonus).max() > 1e-3
+        if mode == "collection":
+            np.testing.assert_allclose(buffer.rewards[:50, 0], env_rewards + bonus, rtol=1e-5, atol=1e-5)
+            np.testing.assert_allclose(batch.rewards.numpy().ravel(), buffer.rewards[:50, 0])
+        else:
+            np.testing.assert_allclose(buffer.rewards[:50, 0], env_rewards)
+            np.testing.assert_allclose(batch.rewards.numpy().ravel(), env_rewards + bonus, rtol=1e-5, atol=1e-5)
+
+
+def test_multiple_envs():
+    env = make_vec_env("Pendulum-v1", n_envs=2, seed=0)
+    model = SACSBD("MlpPolicy", env, **TINY)
+    model.learn(100)
+    assert model.replay_buffer.observations.shape[1:] == (2, 8)
+
+
+def test_episodic_training_as_the_paper():
+    model = SACSBD("MlpPolicy", SuccessEnv(), train_freq=(1, "episode"), gradient_steps=5, **TINY)
+    model.learn(100)
+    assert model._n_updates == 5 * 5  # episodes 6..10 are past learning_starts=50
+
+
+class Capture(KVWriter):
+    def __init__(self) -> None:
+        self.records: list[dict] = []
+
+    def write(self, key_values, key_excluded, step=0) -> None:
+        self.records.append(dict(key_values))
+
+
+def test_success_rate_is_logged():
+    model = SACSBD("MlpPolicy", SuccessEnv(), **TINY)
+    capture = Capture()
+    model.set_logger(Logger(None, [capture]))
+    model.learn(60, log_interval=1)
+    assert len(model.ep_success_buffer) == 6
+    rates = [r["rollout/success_rate"] for r in capture.records if "rollout/success_rate" in r]
+    assert rates and all(0.0 <= rate <= 1.0 for rate in rates)
+
+
+def test_default_networks_are_the_papers():
+    model = SACSBD("MlpPolicy", "Pendulum-v1", **TINY)
+    actor_layers = [m.out_features for m in model.actor.latent_pi if hasattr(m, "out_features")]
+    critic_layers = [m.out_features for m in model.critic.qf0 if hasattr(m, "out_features")]
+    assert actor_layers == [64, 64, 64]
+    assert critic_layers == [128, 128, 1]
+    assert model.actor.latent_pi[0].in_features == 3 + 5
+    assert model.discriminator.body[0].in_features == 3
+    custom = SACSBD("MlpPolicy", "Pendulum-v1", policy_kwargs={"net_arch": [32, 32]}, **TINY)
+    assert [m.out_features for m in custom.actor.latent_pi if hasattr(m, "out_features")] == [32, 32]
+
+
+@pytest.mark.parametrize("latent_dim", [0, -1, 1.5, True])
+def test_bad_latent_dim(latent_dim):
+    with pytest.raises(ValueError, match="latent_dim"):
+        SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=latent_dim)
+
+
+def test_contradicting_latent_dim_in_policy_kwargs():
+    with pytest.raises(ValueError, match="contradicts"):
+        SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=5, policy_kwargs={"latent_dim": 3})
+
+
+def test_bad_bonus_mode_and_coefficient():
+    with pytest.raises(ValueError, match="bonus_mode"):
+        SACSBD("MlpPolicy", "Pendulum-v1", bonus_mode="later")
+    with pytest.raises(ValueError, match="diversity_coef"):
+        SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=float("nan"))
+
+
+def test_unconditionable_observation_space():
+    dict_env = gym.wrappers.TransformObservation(
+        gym.make("Pendulum-v1"), lambda o: {"x": o}, spaces.Dict({"x": spaces.Box(-8, 8, (3,))})
+    )
+    with pytest.raises(ValueError, match="flat Box"):
+        SACSBD("MlpPolicy", dict_env)
+
+
+def test_vec_normalize_refused():
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=1))
+    with pytest.raises(ValueError, match="VecNormalize"):
+        SACSBD("MlpPolicy", env)

@@ -1,0 +1,107 @@
+"""Save/load round trips of SACSBD: weights, discriminator, optimizers, predictions, replay buffer."""
+
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import PPO
+
+from sb3_sbd import SACSBD
+
+TINY = dict(learning_starts=50, batch_size=32, buffer_size=2000, seed=0)
+
+
+def assert_state_dicts_equal(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        if isinstance(a[key], th.Tensor):
+            assert th.equal(a[key], b[key]), key
+        elif isinstance(a[key], dict):
+            assert_state_dicts_equal(a[key], b[key])
+        elif isinstance(a[key], list) and a[key] and isinstance(a[key][0], dict):  # optimizer param_groups
+            for x, y in zip(a[key], b[key], strict=True):
+                assert_state_dicts_equal(x, y)
+        else:
+            assert a[key] == b[key], key
+
+
+@pytest.mark.parametrize("bonus_mode", ["collection", "relabel"])
+def test_round_trip(tmp_path, bonus_mode):
+    model = SACSBD("MlpPolicy", "Pendulum-v1", bonus_mode=bonus_mode, diversity_coef=0.05, latent_dim=3, **TINY)
+    model.learn(150)
+    model.save(tmp_path / "model.zip")
+    loaded = SACSBD.load(tmp_path / "model.zip", env=gym.make("Pendulum-v1"))
+
+    assert (loaded.latent_dim, loaded.diversity_coef, loaded.bonus_mode) == (3, 0.05, bonus_mode)
+    assert_state_dicts_equal(model.policy.state_dict(), loaded.policy.state_dict())
+    for name in ("actor", "critic", "discriminator"):
+        original = getattr(model, name).optimizer.state_dict()
+        restored = getattr(loaded, name).optimizer.state_dict()
+        assert original["state"], f"{name} optimizer has state after training"
+        assert_state_dicts_equal(original, restored)
+    assert th.equal(model.log_ent_coef, loaded.log_ent_coef)
+
+    obs = np.random.default_rng(0).standard_normal((10, 3)).astype(np.float32)
+    z = np.random.default_rng(1).standard_normal((10, 3)).astype(np.float32)
+    np.testing.assert_array_equal(
+        model.predict(obs, state=z, deterministic=True)[0], loaded.predict(obs, state=z, deterministic=True)[0]
+    )
+    loaded.learn(60, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 210
+
+
+@pytest.mark.parametrize("bonus_mode", ["collection", "relabel"])
+def test_replay_buffer_round_trip(tmp_path, bonus_mode):
+    model = SACSBD("MlpPolicy", "Pendulum-v1", bonus_mode=bonus_mode, diversity_coef=0.5, **TINY).learn(120)
+    model.save(tmp_path / "model.zip")
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    loaded = SACSBD.load(tmp_path / "model.zip", env=gym.make("Pendulum-v1"))
+    loaded.load_replay_buffer(tmp_path / "buffer.pkl")
+    n = model.replay_buffer.pos
+    for field in ("observations", "next_observations", "actions", "rewards", "dones"):
+        np.testing.assert_array_equal(getattr(model.replay_buffer, field)[:n], getattr(loaded.replay_buffer, field)[:n])
+    # in relabel mode the bonus function is attached again, and sampling gives the same rewards
+    idx = np.arange(n)
+    np.testing.assert_allclose(
+        model.replay_buffer._get_samples(idx).rewards.numpy(), loaded.replay_buffer._get_samples(idx).rewards.numpy()
+    )
+    assert (loaded.replay_buffer.bonus_fn is not None) == (bonus_mode == "relabel")
+
+
+def test_load_without_env_predicts(tmp_path):
+    model = SACSBD("MlpPolicy", "Pendulum-v1", **TINY).learn(60)
+    model.save(tmp_path / "model")
+    loaded = SACSBD.load(tmp_path / "model")
+    assert loaded.env is None
+    action, z = loaded.predict(np.zeros(3, dtype=np.float32))
+    assert action.shape == (1,) and z.shape == (5,)
+
+
+def test_corrupt_zip(tmp_path):
+    bad = tmp_path / "bad.zip"
+    bad.write_bytes(b"not a zip at all")
+    with pytest.raises(ValueError, match="not a valid zip"):
+        SACSBD.load(bad)
+    truncated = tmp_path / "truncated.zip"
+    with zipfile.ZipFile(truncated, "w") as archive:
+        archive.writestr("data", "{")
+        archive.writestr("policy.pth", b"")
+    with pytest.raises(ValueError, match="corrupt"):
+        SACSBD.load(truncated)
+    with pytest.raises(FileNotFoundError):
+        SACSBD.load(tmp_path / "missing.zip")
+
+
+def test_foreign_zip(tmp_path):
+    PPO("MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=32).save(tmp_path / "ppo.zip")
+    with pytest.raises(ValueError, match="not saved by SACSBD"):
+        SACSBD.load(tmp_path / "ppo.zip")
+
+
+def test_replay_buffer_of_another_shape_refused(tmp_path):
+    SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=2, **TINY).learn(60).save_replay_buffer(tmp_path / "b.pkl")
+    model = SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=5, **TINY)
+    with pytest.raises(ValueError, match="shape"):
+        model.load_replay_buffer(tmp_path / "b.pkl")
