@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -17,7 +18,7 @@ from sb3_sbd.save_util import read_sacsbd_metadata
 if TYPE_CHECKING:
     from sb3_sbd.sac_sbd import SACSBD
 
-_ACTIVATIONS = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
+_ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
 _FORMAT = "sb3-sbd-primitive-1"
 
 
@@ -141,13 +142,14 @@ class FrozenPrimitive:
         read_sacsbd_metadata(path)
         data, params, _ = load_from_zip_file(path, device="cpu")
         assert data is not None
+        state_dict: dict[str, th.Tensor] = params["policy"]  # type: ignore[assignment]
         policy_kwargs = data.get("policy_kwargs", {})
         if policy_kwargs.get("use_sde", False):
             raise ValueError(f"{path}: frozen primitives do not support gSDE actors (use_sde=True)")
         activation = _activation_name(policy_kwargs.get("activation_fn", nn.ReLU))
         info = {"diversity_coef": data["diversity_coef"], "num_timesteps": data.get("num_timesteps"), "source": str(path)}
         return cls.from_state_dict(
-            params["policy"], data["observation_space"], data["action_space"], data["latent_dim"], activation, info
+            state_dict, data["observation_space"], data["action_space"], data["latent_dim"], activation, info
         )
 
     def save(self, path: str | pathlib.Path) -> None:
@@ -202,4 +204,6 @@ def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> Fr
         return FrozenPrimitive.from_model(primitive)
     if isinstance(primitive, (str, pathlib.Path)):
         return FrozenPrimitive.load(primitive)
-    raise TypeError(f"Cannot make a primitive from {type(primitive).__name__}: give a path, a SACSBD model or a FrozenPrimitive")
+    raise TypeError(
+        f"Cannot make a primitive from {type(primitive).__name__}: give a path, a SACSBD model or a FrozenPrimitive"
+    )

@@ -181,16 +181,16 @@ class SACSBD(SAC):
 
     def _train_discriminator(self, gradient_steps: int, batch_size: int) -> None:
         assert self.replay_buffer is not None
-        self._update_learning_rate(self.discriminator.optimizer)  # type: ignore[arg-type]
+        self._update_learning_rate(self.discriminator.optimizer)
         losses, bonuses = [], []
         for _ in range(gradient_steps):
             observations = self.replay_buffer.sample(batch_size).next_observations
             states, z = self.policy.split(observations)
             log_q = self.discriminator.log_prob(states, z)
             loss = -log_q.mean()
-            self.discriminator.optimizer.zero_grad()  # type: ignore[union-attr]
+            self.discriminator.optimizer.zero_grad()
             loss.backward()
-            self.discriminator.optimizer.step()  # type: ignore[union-attr]
+            self.discriminator.optimizer.step()
             losses.append(loss.item())
             with th.no_grad():
                 bonuses.append(diversity_bonus(self.discriminator, observations, self.diversity_coef).mean().item())
@@ -272,4 +272,4 @@ class SACSBD(SAC):
         return [*state_dicts, "discriminator.optimizer"], variables
 
 
-__all__ = ["BonusMode", "SACSBD"]
+__all__ = ["SACSBD", "BonusMode"]

@@ -38,8 +38,10 @@ def default_config(algo: str) -> pathlib.Path:
 def register_algos(utils_module: ModuleType | None = None) -> None:
     """Add sb3-sbd's algorithms to ``rl_zoo3.utils.ALGOS`` (the dict that ``rl_zoo3.ALGOS`` also names)."""
     if utils_module is None:
-        import rl_zoo3.utils as utils_module
-    utils_module.ALGOS.update(ZOO_ALGOS)  # type: ignore[attr-defined]
+        import rl_zoo3.utils
+
+        utils_module = rl_zoo3.utils
+    utils_module.ALGOS.update(ZOO_ALGOS)
 
 
 def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> None:
@@ -48,8 +50,10 @@ def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> No
     rl_zoo3 looks for ``rl_zoo3/hyperparams/<algo>.yml``, which does not exist for them.
     """
     if exp_manager_module is None:
-        import rl_zoo3.exp_manager as exp_manager_module
-    manager_cls = exp_manager_module.ExperimentManager  # type: ignore[attr-defined]
+        import rl_zoo3.exp_manager
+
+        exp_manager_module = rl_zoo3.exp_manager
+    manager_cls = exp_manager_module.ExperimentManager
     if getattr(manager_cls.__init__, "_sb3_sbd_patched", False):
         return
     original_init = manager_cls.__init__

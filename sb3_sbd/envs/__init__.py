@@ -4,7 +4,7 @@ from gymnasium.envs.registration import register, registry
 
 from sb3_sbd.envs.agents import AgentLayout, check_layout, get_agents
 
-__all__ = ["AgentLayout", "check_layout", "get_agents", "register_envs", "ENV_IDS"]
+__all__ = ["ENV_IDS", "AgentLayout", "check_layout", "get_agents", "register_envs"]
 
 # id -> (entry point, max_episode_steps, kwargs)
 _ENVS: dict[str, tuple[str, int, dict]] = {

@@ -28,6 +28,8 @@ class Discriminator(nn.Module):
     :param activation_fn: activation between hidden layers
     """
 
+    optimizer: th.optim.Optimizer  # set by the policy that owns it
+
     def __init__(
         self,
         state_dim: int,

@@ -65,7 +65,7 @@ class SACSBDPolicy(SACPolicy):
         self.discriminator = Discriminator(
             self.env_observation_space.shape[0], self.latent_dim, self.discriminator_arch, self.activation_fn
         ).to(self.device)
-        self.discriminator.optimizer = self.optimizer_class(  # type: ignore[assignment]
+        self.discriminator.optimizer = self.optimizer_class(
             self.discriminator.parameters(),
             lr=lr_schedule(1),  # type: ignore[call-arg]
             **self.optimizer_kwargs,

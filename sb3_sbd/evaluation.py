@@ -1,0 +1,254 @@
+"""
+Success rates as the paper reports them, across seeds, and learning curves of success rate against env steps.
+
+Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior Diversification", ICLR 2020, report
+the success rate over 100 deterministic evaluation episodes with the Bernoulli standard deviation sqrt(p (1 - p)) of
+the pooled episodes (Table 1), and plot success against env steps with the primitives' training steps charged to
+the modular methods (Figure 5).
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import load_results
+from stable_baselines3.common.type_aliases import PolicyPredictor
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_sbd.primitives import as_primitive
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+
+def bernoulli_std(successes: Sequence[bool] | np.ndarray) -> float:
+    """The paper's spread of a success rate: sqrt(p (1 - p)) of the pooled episodes, p their success rate."""
+    p = float(np.mean(successes))
+    return math.sqrt(p * (1.0 - p))
+
+
+@dataclass(frozen=True)
+class SuccessRate:
+    """
+    The outcome of a set of evaluation episodes.
+
+    :param successes: ``is_success`` of each episode's last step
+    :param returns: each episode's return
+    :param lengths: each episode's length, in env steps when a ``Monitor`` wraps the base env (as ``make_vec_env``
+        and RL Zoo place it), else in the evaluated env's own steps
+    """
+
+    successes: np.ndarray
+    returns: np.ndarray
+    lengths: np.ndarray
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.successes)
+
+    @property
+    def mean(self) -> float:
+        """The success rate p."""
+        return float(np.mean(self.successes))
+
+    @property
+    def std(self) -> float:
+        """sqrt(p (1 - p)), as in the paper's Table 1."""
+        return bernoulli_std(self.successes)
+
+    def __str__(self) -> str:
+        return f"{self.mean:.3f} +- {self.std:.3f} ({self.n_episodes} episodes)"
+
+
+def evaluate_success(
+    model: PolicyPredictor, env: VecEnv | gym.Env, n_eval_episodes: int = 100, deterministic: bool = True
+) -> SuccessRate:
+    """
+    Run ``n_eval_episodes`` episodes with SB3's ``evaluate_policy`` and collect ``info["is_success"]`` at their ends.
+
+    :param model: the trained agent or anything with SB3's ``predict`` (for composition: PPO with the meta policy)
+    :param env: the evaluation env (a VecEnv or a gymnasium env); it must report ``is_success`` in the info of an
+        episode's last step
+    :param n_eval_episodes: number of episodes (the paper: 100)
+    :param deterministic: deterministic actions (the paper: argmax skill and mean z)
+    :raises KeyError: when an episode ends without ``is_success`` in its info
+    """
+    successes: list[bool] = []
+
+    def collect(locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
+        info = locals_["info"]
+        counted = locals_["done"] and (not locals_["is_monitor_wrapped"] or "episode" in info)
+        if counted:
+            if "is_success" not in info:
+                raise KeyError("The evaluation env does not report `is_success` in the info of an episode's last step")
+            successes.append(bool(info["is_success"]))
+
+    returns, lengths = evaluate_policy(
+        model, env, n_eval_episodes=n_eval_episodes, deterministic=deterministic, return_episode_rewards=True, callback=collect
+    )
+    return SuccessRate(np.asarray(successes, dtype=bool), np.asarray(returns, dtype=float), np.asarray(lengths))
+
+
+@dataclass(frozen=True)
+class SeedSummary:
+    """
+    Success rates of several seeds (training runs) of one method on one task.
+
+    :param per_seed: each seed's evaluation
+    """
+
+    per_seed: tuple[SuccessRate, ...]
+
+    @property
+    def rates(self) -> np.ndarray:
+        return np.array([result.mean for result in self.per_seed])
+
+    @property
+    def mean(self) -> float:
+        """Mean of the seeds' success rates."""
+        return float(self.rates.mean())
+
+    @property
+    def std(self) -> float:
+        """Standard deviation of the seeds' success rates (population std, 0 for one seed)."""
+        return float(self.rates.std())
+
+    @property
+    def pooled(self) -> SuccessRate:
+        """All seeds' episodes as one set, the way the paper pools its evaluation episodes."""
+        return SuccessRate(
+            np.concatenate([r.successes for r in self.per_seed]),
+            np.concatenate([r.returns for r in self.per_seed]),
+            np.concatenate([r.lengths for r in self.per_seed]),
+        )
+
+    def __str__(self) -> str:
+        return f"{self.mean:.3f} +- {self.std:.3f} over {len(self.per_seed)} seeds (pooled: {self.pooled})"
+
+
+def summarize_seeds(results: Iterable[SuccessRate]) -> SeedSummary:
+    """Group the evaluations of several seeds; see :class:`SeedSummary`."""
+    per_seed = tuple(results)
+    if not per_seed:
+        raise ValueError("summarize_seeds needs at least one evaluation")
+    return SeedSummary(per_seed)
+
+
+def primitive_training_steps(primitives: Iterable[Any]) -> int:
+    """
+    The env steps spent training a set of primitives, to charge to a modular method as the paper's Figure 5 does.
+    A primitive listed twice (the same file on two agents, or for two tasks' skill lists) counts once.
+
+    :param primitives: paths of saved SACSBD models or ``.npz`` primitives, SACSBD models or ``FrozenPrimitive``
+    :raises ValueError: when a primitive does not record its ``num_timesteps``
+    """
+    total, seen = 0, set()
+    for primitive in primitives:
+        key = str(pathlib.Path(primitive).resolve()) if isinstance(primitive, (str, pathlib.Path)) else id(primitive)
+        if key in seen:
+            continue
+        seen.add(key)
+        steps = as_primitive(primitive).metadata.get("num_timesteps")
+        if steps is None:
+            raise ValueError(f"Primitive {primitive} does not record how many steps it was trained for")
+        total += int(steps)
+    return total
+
+
+def success_curve(log_dir: str | pathlib.Path, window: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Success rate of training episodes against env steps, from the ``Monitor`` files of a run.
+
+    The Monitor must record ``is_success`` (``monitor_kwargs=dict(info_keywords=("is_success",))``) and wrap the
+    base env, under the hierarchical env, so that episode lengths count env steps rather than meta steps.
+
+    :param log_dir: folder holding the run's ``*.monitor.csv`` files
+    :param window: number of episodes of the moving average
+    :return: cumulative env steps at the end of each episode, and the moving success rate there
+    """
+    data = load_results(str(log_dir))
+    if "is_success" not in data.columns:
+        raise ValueError(
+            f"The Monitor files in {log_dir} have no is_success column: record it with "
+            "monitor_kwargs=dict(info_keywords=('is_success',))"
+        )
+    steps = np.cumsum(data["l"].to_numpy())
+    success = data["is_success"].astype(float).rolling(window, min_periods=1).mean().to_numpy()
+    return steps, success
+
+
+def plot_success_curves(
+    runs: Mapping[str, Sequence[str | pathlib.Path]],
+    path: str | pathlib.Path,
+    primitive_steps: Mapping[str, int] | None = None,
+    window: int = 100,
+    n_points: int = 200,
+    title: str | None = None,
+) -> Figure:
+    """
+    Write a PNG of success rate against env steps: one line per method (the mean over its seeds, with a band of one
+    standard deviation), each method's curve shifted right by the steps its primitives took to train.
+
+    :param runs: the log folders (one per seed) of each method, e.g. ``{"Modular-SBD": [...], "Modular": [...]}``
+    :param path: the PNG file to write
+    :param primitive_steps: env steps charged to each method before its first step (see
+        :func:`primitive_training_steps`); methods not listed are charged nothing
+    :param window: episodes of the moving average of each run
+    :param n_points: points of the common step grid on which seeds are averaged
+    :param title: the figure's title
+    :return: the matplotlib figure
+    """
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(6, 4))
+    axes = figure.subplots()
+    for method, log_dirs in runs.items():
+        offset = (primitive_steps or {}).get(method, 0)
+        curves = [success_curve(log_dir, window) for log_dir in log_dirs]
+        curves = [(x, y) for x, y in curves if len(x) > 0]
+        if not curves:
+            raise ValueError(f"No finished episodes in the logs of {method}: {list(log_dirs)}")
+        end = min(x[-1] for x, _ in curves)
+        grid = np.linspace(min(x[0] for x, _ in curves), end, n_points)
+        values = np.stack([np.interp(grid, x, y) for x, y in curves])
+        mean, std = values.mean(axis=0), values.std(axis=0)
+        label = method if offset == 0 else f"{method} (+{offset:,} primitive steps)"
+        (line,) = axes.plot(grid + offset, mean, label=label)
+        if len(curves) > 1:
+            axes.fill_between(grid + offset, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+    axes.set_xlabel("environment steps")
+    axes.set_ylabel(f"success rate (moving average of {window} episodes)")
+    axes.set_ylim(-0.02, 1.02)
+    axes.grid(alpha=0.3)
+    axes.legend(loc="best")
+    if title:
+        axes.set_title(title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    return figure
+
+
+def format_table(results: Mapping[str, Mapping[str, SuccessRate | SeedSummary]]) -> str:
+    """
+    A Markdown table like the paper's Table 1: one row per method, one column per task, ``mean +- std`` cells.
+
+    :param results: ``{method: {task: evaluation}}``; a :class:`SeedSummary` is shown by its pooled episodes
+    """
+    tasks = list(dict.fromkeys(task for row in results.values() for task in row))
+    lines = ["| method | " + " | ".join(tasks) + " |", "| --- |" + " --- |" * len(tasks)]
+    for method, row in results.items():
+        cells = []
+        for task in tasks:
+            result = row.get(task)
+            if isinstance(result, SeedSummary):
+                result = result.pooled
+            cells.append("" if result is None else f"{result.mean:.3f} +- {result.std:.3f}")
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,61 @@
+"""RL Zoo is the front door: `rl_zoo3 train --algo sac_sbd ...`, enjoy and record_video load the result."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from sb3_sbd.envs import ENV_IDS
+from sb3_sbd.zoo import ZOO_ALGOS, default_config, register_algos
+
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
+
+
+def run(args: list[str], cwd: Path) -> str:
+    result = subprocess.run(args, cwd=cwd, env=ENV, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, f"{' '.join(args)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    return result.stdout + result.stderr
+
+
+def test_default_config_covers_every_env_and_the_papers_settings():
+    config = yaml.safe_load(default_config("sac_sbd").read_text())
+    assert set(ENV_IDS) | {"default"} <= set(config)
+    for env_id, params in config.items():
+        assert params["learning_rate"] == 3e-4 and params["batch_size"] == 256, env_id
+        assert params["gamma"] == 0.99 and params["tau"] == 0.005, env_id
+        assert params["train_freq"] == [1, "episode"] and params["gradient_steps"] == 50, env_id
+        assert params["diversity_coef"] == (0.01 if env_id == "JacoPick-v0" else 0.1), env_id
+
+
+def test_register_algos_from_python():
+    import rl_zoo3
+
+    register_algos()
+    assert rl_zoo3.ALGOS["sac_sbd"] is ZOO_ALGOS["sac_sbd"]
+
+
+def test_import_hook_is_installed():
+    """The literal `rl_zoo3 train --algo sac_sbd` relies on sb3_sbd_zoo.pth (installed by `pip install .`)."""
+    code = "import rl_zoo3, sys; print('sac_sbd' in rl_zoo3.ALGOS, 'sb3_sbd' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["True", "True"], "sb3_sbd_zoo.pth is missing: reinstall with `pip install .` (see README)"
+
+
+@pytest.mark.parametrize("env_id", ["Pendulum-v1", "JacoPick-v0"])
+def test_train_enjoy_record(tmp_path, env_id):
+    zoo = [sys.executable, "-m", "rl_zoo3.cli"]
+    hyper = ["learning_starts:150", "gradient_steps:5"]
+    out = run(
+        [*zoo, "train", "--algo", "sac_sbd", "--env", env_id, "-n", "300", "-f", "logs", "--hyperparams", *hyper], tmp_path
+    )
+    assert "sac_sbd.yml" in out, "the package's hyperparameter file is the default config"
+    assert (tmp_path / "logs" / "sac_sbd" / f"{env_id}_1" / f"{env_id}.zip").is_file()
+    out = run([*zoo, "enjoy", "--algo", "sac_sbd", "--env", env_id, "-f", "logs", "-n", "250", "--no-render"], tmp_path)
+    assert "Episode Length" in out, "enjoy ran at least one full episode"
+    if env_id.startswith("Jaco"):  # Pendulum renders through pygame, which is not a dependency
+        record = [sys.executable, "-m", "rl_zoo3.record_video", "--algo", "sac_sbd", "--env", env_id, "-f", "logs", "-n", "30"]
+        run(record, tmp_path)
+        assert list((tmp_path / "logs").rglob("*.mp4"))
