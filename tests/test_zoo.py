@@ -44,7 +44,7 @@ def test_import_hook_is_installed():
     assert out.split() == ["True", "True"], "sb3_sbd_zoo.pth is missing: reinstall with `pip install .` (see README)"
 
 
-@pytest.mark.parametrize("env_id", ["Pendulum-v1", "JacoPick-v0"])
+@pytest.mark.parametrize("env_id", [pytest.param("Pendulum-v1", marks=pytest.mark.slow), "JacoPick-v0"])
 def test_train_enjoy_record(tmp_path, env_id):
     zoo = [sys.executable, "-m", "rl_zoo3.cli"]
     hyper = ["learning_starts:150", "gradient_steps:5"]
