@@ -13,6 +13,7 @@ from gymnasium import spaces
 from stable_baselines3.common.save_util import load_from_zip_file
 from torch import nn
 
+from sb3_sbd.policies.discriminator import LOG_STD_MAX, LOG_STD_MIN
 from sb3_sbd.save_util import read_sacsbd_metadata
 
 if TYPE_CHECKING:
@@ -26,8 +27,8 @@ class FrozenPrimitive:
     """
     The deterministic actor of a trained SACSBD primitive, evaluated with NumPy: ``act(obs, z)`` returns the
     tanh-squashed mean action, scaled to the action space, without gradients, SB3 preprocessing or torch calls,
-    because composition calls it every env step for every agent. Critics, discriminator and optimizers are left
-    behind (SPEC 3: "actor weights only").
+    because composition calls it every env step for every agent. Critics and optimizers are left behind (SPEC 3:
+    "actor weights only"); the discriminator's weights may travel along for analysis (:meth:`discriminator_log_prob`).
 
     :param weights: ``[(W, b), ...]`` of the hidden layers then the mean layer, ``W`` of shape (out, in)
     :param observation_space: the environment observation space the primitive was trained on (without z)
@@ -35,6 +36,7 @@ class FrozenPrimitive:
     :param latent_dim: size of the behavior embedding z
     :param activation: name of the hidden activation (``"ReLU"`` or ``"Tanh"``)
     :param metadata: free-form facts about the primitive (env id, diversity coefficient, ...)
+    :param discriminator: ``[(W, b), ...]`` of the discriminator's hidden layers then its head, or None
     """
 
     def __init__(
@@ -45,10 +47,12 @@ class FrozenPrimitive:
         latent_dim: int,
         activation: str = "ReLU",
         metadata: dict[str, Any] | None = None,
+        discriminator: list[tuple[np.ndarray, np.ndarray]] | None = None,
     ) -> None:
         if activation not in _ACTIVATIONS:
             raise ValueError(f"Unsupported activation {activation!r}: frozen primitives support {sorted(_ACTIVATIONS)}")
-        self.weights = [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in weights]
+        self.weights = _as_float64(weights)
+        self.discriminator = _as_float64(discriminator) if discriminator else None
         self.observation_space = observation_space
         self.action_space = action_space
         self.latent_dim = int(latent_dim)
@@ -93,6 +97,19 @@ class FrozenPrimitive:
         squashed = np.tanh(x @ w.T + b)
         return (self._low + (squashed + 1.0) * self._half_range).astype(np.float32)
 
+    def discriminator_log_prob(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """log q_phi(z | s) of the shipped discriminator, summed over z (as ``Discriminator.log_prob``)."""
+        if self.discriminator is None:
+            raise ValueError("This primitive was frozen without its discriminator")
+        x = np.asarray(obs, dtype=np.float64)
+        for w, b in self.discriminator[:-1]:
+            x = self._act_fn(x @ w.T + b)
+        w, b = self.discriminator[-1]
+        mean, log_std = np.split(x @ w.T + b, 2, axis=-1)
+        log_std = np.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)
+        log_density = -0.5 * ((np.asarray(z) - mean) / np.exp(log_std)) ** 2 - log_std - 0.5 * np.log(2 * np.pi)
+        return log_density.sum(axis=-1)
+
     # ---------------------------------------------------------------- construction
 
     @classmethod
@@ -112,8 +129,14 @@ class FrozenPrimitive:
         if "actor.mu.weight" not in state_dict:
             raise ValueError("The policy state dict has no actor mean layer (actor.mu): not a SAC actor")
         names = [f"actor.latent_pi.{i}" for i in hidden] + ["actor.mu"]
-        weights = [(state_dict[f"{n}.weight"].cpu().numpy(), state_dict[f"{n}.bias"].cpu().numpy()) for n in names]
-        return cls(weights, observation_space, action_space, latent_dim, activation, metadata)
+        disc_hidden = sorted(
+            {int(key.split(".")[2]) for key in state_dict if key.startswith("discriminator.body.") and key.endswith(".weight")}
+        )
+        disc_names = [f"discriminator.body.{i}" for i in disc_hidden] + ["discriminator.head"]
+        discriminator = _layers(state_dict, disc_names) if "discriminator.head.weight" in state_dict else None
+        return cls(
+            _layers(state_dict, names), observation_space, action_space, latent_dim, activation, metadata, discriminator
+        )
 
     @classmethod
     def from_model(cls, model: SACSBD, metadata: dict[str, Any] | None = None) -> FrozenPrimitive:
@@ -159,6 +182,7 @@ class FrozenPrimitive:
             "latent_dim": self.latent_dim,
             "activation": self.activation,
             "n_layers": len(self.weights),
+            "n_discriminator_layers": len(self.discriminator or []),
             "metadata": self.metadata,
         }
         arrays: dict[str, np.ndarray] = {
@@ -169,6 +193,8 @@ class FrozenPrimitive:
         }
         for i, (w, b) in enumerate(self.weights):
             arrays[f"w{i}"], arrays[f"b{i}"] = w.astype(np.float32), b.astype(np.float32)
+        for i, (w, b) in enumerate(self.discriminator or []):
+            arrays[f"dw{i}"], arrays[f"db{i}"] = w.astype(np.float32), b.astype(np.float32)
         np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)  # type: ignore[arg-type]
 
     @classmethod
@@ -179,15 +205,24 @@ class FrozenPrimitive:
                 if header.get("format") != _FORMAT:
                     raise ValueError(f"{path} is not an sb3-sbd primitive file (format {header.get('format')!r})")
                 weights = [(archive[f"w{i}"], archive[f"b{i}"]) for i in range(header["n_layers"])]
+                disc = [(archive[f"dw{i}"], archive[f"db{i}"]) for i in range(header.get("n_discriminator_layers", 0))]
                 obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=np.float32)
                 act_space = spaces.Box(archive["act_low"], archive["act_high"], dtype=np.float32)
         except (OSError, KeyError, json.JSONDecodeError) as e:
             raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {e}") from e
-        return cls(weights, obs_space, act_space, header["latent_dim"], header["activation"], header["metadata"])
+        return cls(weights, obs_space, act_space, header["latent_dim"], header["activation"], header["metadata"], disc or None)
 
     def __repr__(self) -> str:
         sizes = [w.shape[0] for w, _ in self.weights[:-1]]
         return f"FrozenPrimitive(obs={self.obs_dim}, z={self.latent_dim}, action={self.action_dim}, hidden={sizes})"
+
+
+def _as_float64(layers: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in layers]
+
+
+def _layers(state_dict: dict[str, th.Tensor], names: list[str]) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(state_dict[f"{n}.weight"].cpu().numpy(), state_dict[f"{n}.bias"].cpu().numpy()) for n in names]
 
 
 def _activation_name(activation_fn: type[nn.Module]) -> str:

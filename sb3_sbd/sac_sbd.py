@@ -14,11 +14,12 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_sbd.buffers import LatentReplayBuffer
+from sb3_sbd.latent_space import check_conditionable, latent_observation_space
 from sb3_sbd.policies.discriminator import Discriminator
 from sb3_sbd.policies.sac_policy import SACSBDPolicy
 from sb3_sbd.save_util import read_sacsbd_metadata
 from sb3_sbd.wrappers.diversity import DiversityReward, diversity_bonus
-from sb3_sbd.wrappers.latent import LatentVecEnv, check_conditionable, latent_observation_space
+from sb3_sbd.wrappers.latent import LatentVecEnv
 
 SelfSACSBD = TypeVar("SelfSACSBD", bound="SACSBD")
 BonusMode = Literal["collection", "relabel"]

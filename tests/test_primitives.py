@@ -66,3 +66,16 @@ def test_bad_inputs(model, tmp_path):
         FrozenPrimitive.load(bad)
     with pytest.raises(ValueError, match="spaces ask for"):
         FrozenPrimitive(primitive.weights, primitive.observation_space, primitive.action_space, latent_dim=4)
+
+
+def test_discriminator_travels_with_the_primitive(model, tmp_path):
+    import torch as th
+
+    primitive = FrozenPrimitive.from_model(model)
+    primitive.save(tmp_path / "p.npz")
+    loaded = FrozenPrimitive.load(tmp_path / "p.npz")
+    rng = np.random.default_rng(2)
+    obs, z = rng.standard_normal((6, 3)), rng.standard_normal((6, 5))
+    with th.no_grad():
+        expected = model.discriminator.log_prob(th.as_tensor(obs, dtype=th.float32), th.as_tensor(z, dtype=th.float32))
+    np.testing.assert_allclose(loaded.discriminator_log_prob(obs, z), expected.numpy(), rtol=1e-4, atol=1e-4)

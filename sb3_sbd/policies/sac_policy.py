@@ -10,8 +10,8 @@ from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 
+from sb3_sbd.latent_space import check_conditionable, latent_observation_space
 from sb3_sbd.policies.discriminator import Discriminator
-from sb3_sbd.wrappers.latent import check_conditionable, latent_observation_space
 
 # Paper, appendix B.2: actor 3 x 64, critics 2 x 128.
 DEFAULT_NET_ARCH = {"pi": [64, 64, 64], "qf": [128, 128]}
