@@ -3,9 +3,18 @@
 from sb3_sbd.envs import register_envs
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 from sb3_sbd.sac_sbd import SACSBD
+from sb3_sbd.shipped import load_primitive, shipped_primitives
 
 register_envs()
 
 __version__ = "0.1.0"
 
-__all__ = ["SACSBD", "FrozenPrimitive", "__version__", "as_primitive", "register_envs"]
+__all__ = [
+    "SACSBD",
+    "FrozenPrimitive",
+    "__version__",
+    "as_primitive",
+    "load_primitive",
+    "register_envs",
+    "shipped_primitives",
+]

@@ -1,0 +1,89 @@
+"""
+Show that the behavior embedding z changes what a shipped primitive does: for a handful of z, run the primitive
+from the same start states, plot the hand trajectories (SBD primitive beside its diversity-0 twin) and print the
+spread of final hand and object positions across z against the spread across start states.
+
+    python examples/plot_diversity.py --names jaco/pick-right jaco/push-left --out docs/img
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+
+import gymnasium as gym
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+import sb3_sbd
+from sb3_sbd.callbacks import mean_pairwise_distance
+
+# Per-agent observation layout of the Jaco envs (docs/envs_jaco.md): arm 18, hand 13 (position first), object 13.
+HAND, OBJECT = slice(18, 21), slice(31, 34)
+
+
+def trajectories(name: str, latents: np.ndarray, seeds: list[int]) -> np.ndarray:
+    """Observations of every step, shape (n_latents, n_seeds, steps + 1, obs_dim); an episode ending early is padded."""
+    primitive = sb3_sbd.load_primitive(name)
+    entry = primitive.metadata["manifest"]
+    env = gym.make(entry["env_id"], **entry["env_kwargs"])
+    limit = env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 100
+    out = np.zeros((len(latents), len(seeds), limit + 1, primitive.obs_dim))
+    for i, z in enumerate(latents):
+        for j, seed in enumerate(seeds):
+            obs, _ = env.reset(seed=seed)
+            out[i, j, 0] = obs
+            for t in range(1, limit + 1):
+                obs, _, terminated, truncated, _ = env.step(primitive.act(obs, z))
+                out[i, j, t] = obs
+                if terminated or truncated:
+                    out[i, j, t:] = obs
+                    break
+    return out
+
+
+def spreads(obs: np.ndarray, part: slice) -> tuple[float, float]:
+    """(mean pairwise distance across z of the seed-averaged final positions, mean across-seed spread per z)."""
+    finals = obs[:, :, -1, part]
+    return mean_pairwise_distance(finals.mean(axis=1)), float(np.mean([mean_pairwise_distance(f) for f in finals]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--names", nargs="+", default=["jaco/pick-right", "jaco/place-center", "jaco/push-left"])
+    parser.add_argument("--latents", type=int, default=5, help="number of z values (drawn from N(0, I), seed 0)")
+    parser.add_argument("--seeds", type=int, default=5, help="start states per z")
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs/img"))
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    latents = np.random.default_rng(0).standard_normal((args.latents, 5))
+    seeds = list(range(args.seeds))
+    print("| primitive | hand spread across z (m) | across starts (m) | object spread across z (m) | across starts (m) |")
+    print("| --- | --- | --- | --- | --- |")
+    for name in args.names:
+        fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharex=True, sharey=True)
+        for ax, variant in zip(axes, (name, f"{name}-div0"), strict=True):
+            obs = trajectories(variant, latents, seeds)
+            hand, hand_within = spreads(obs, HAND)
+            obj, obj_within = spreads(obs, OBJECT)
+            print(f"| {variant} | {hand:.3f} | {hand_within:.3f} | {obj:.3f} | {obj_within:.3f} |")
+            for i in range(len(latents)):
+                color = plt.cm.viridis(i / max(len(latents) - 1, 1))
+                ax.plot(obs[i, 0, :, HAND.start], obs[i, 0, :, HAND.start + 2], color=color, label=f"z{i}")
+                ax.scatter(obs[i, :, -1, HAND.start], obs[i, :, -1, HAND.start + 2], color=color, s=12)
+            ax.set_title(f"{variant}\nfinal-hand spread across z {hand:.3f} m (starts {hand_within:.3f} m)", fontsize=9)
+            ax.set_xlabel("hand x relative to arm base (m)")
+        axes[0].set_ylabel("hand height relative to arm base (m)")
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        path = args.out / f"diversity_{name.replace('/', '_')}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        print(f"<!-- wrote {path} -->")
+
+
+if __name__ == "__main__":
+    main()

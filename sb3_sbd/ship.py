@@ -1,0 +1,101 @@
+"""
+Ship a trained primitive: evaluate an RL Zoo run of ``sac_sbd``, write its actor and discriminator weights to
+``sb3_sbd/assets/primitives/<name>.npz`` and its manifest entry.
+
+    python -m sb3_sbd.ship runs/primitives/sac_sbd/JacoPick-v0_1 --name jaco/pick-right --episodes 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import json
+import pathlib
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import yaml
+from stable_baselines3.common.monitor import Monitor
+
+import sb3_sbd
+from sb3_sbd.evaluation import evaluate_success
+from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.sac_sbd import SACSBD
+from sb3_sbd.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
+
+VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy", "dm-control")
+
+
+def run_facts(run_dir: pathlib.Path) -> dict[str, Any]:
+    """Env id, env kwargs, seed, model path and training time of an RL Zoo run folder."""
+    args_files = list(run_dir.glob("*/args.yml"))
+    if len(args_files) != 1:
+        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
+    args = dict(yaml.load(args_files[0].read_text(), Loader=yaml.UnsafeLoader))
+    env_id = args["env"]
+    model = run_dir / f"{env_id}.zip"
+    if not model.is_file():
+        raise FileNotFoundError(f"{model} is missing: the run has not finished (its checkpoints are rl_model_*.zip)")
+    monitors = sorted(run_dir.glob("*.monitor.csv"))
+    seconds = float(pd.read_csv(monitors[0], skiprows=1)["t"].iloc[-1]) if monitors else None
+    return {
+        "env_id": env_id,
+        "env_kwargs": args.get("env_kwargs") or {},
+        "seed": args.get("seed"),
+        "model": model,
+        "seconds": seconds,
+    }
+
+
+def ship(run_dir: pathlib.Path, name: str, episodes: int, seed: int, out_dir: pathlib.Path | None = None) -> dict[str, Any]:
+    """Evaluate the run's final model, write the primitive file and its manifest entry; return the entry."""
+    out_dir = out_dir or PRIMITIVES_DIR
+    facts = run_facts(run_dir)
+    model = SACSBD.load(facts["model"], device="cpu")
+    env = Monitor(gym.make(facts["env_id"], **facts["env_kwargs"]))
+    env.reset(seed=seed)
+    np.random.seed(seed)  # predict() draws each episode's z from NumPy's global generator
+    result = evaluate_success(model, env, n_eval_episodes=episodes, deterministic=True)
+    primitive = FrozenPrimitive.from_model(model, metadata={"env_id": facts["env_id"], "env_kwargs": facts["env_kwargs"]})
+    path = out_dir / f"{name}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    primitive.save(path)
+    entry = {
+        "file": str(path.relative_to(out_dir)),
+        "sha256": file_sha256(path),
+        "env_id": facts["env_id"],
+        "env_kwargs": facts["env_kwargs"],
+        "diversity_coef": model.diversity_coef,
+        "latent_dim": model.latent_dim,
+        "steps": model.num_timesteps,
+        "seed": facts["seed"],
+        "training_time_s": facts["seconds"],
+        "success_rate": result.mean,
+        "success_std": result.std,
+        "eval_episodes": result.n_episodes,
+        "eval": "deterministic actions, z ~ N(0, I) per episode, env seeded with --seed",
+        "versions": {"sb3-sbd": sb3_sbd.__version__, **{p: importlib.metadata.version(p) for p in VERSIONED}},
+    }
+    manifest_path = out_dir / MANIFEST.name
+    manifest = read_manifest(manifest_path)
+    manifest[name] = entry
+    manifest_path.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
+    return entry
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder, e.g. logs/sac_sbd/JacoPick-v0_1")
+    parser.add_argument("--name", required=True, help="primitive name, e.g. jaco/pick-right or jaco/pick-right-div0")
+    parser.add_argument("--episodes", type=int, default=100, help="deterministic evaluation episodes (default 100)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env and of the z draws")
+    parser.add_argument("--out", type=pathlib.Path, default=PRIMITIVES_DIR, help="folder of primitives and manifest")
+    args = parser.parse_args()
+    entry = ship(args.run_dir, args.name, args.episodes, args.seed, args.out)
+    print(f"{args.name}: success {entry['success_rate']:.3f} over {entry['eval_episodes']} episodes, {entry['steps']} steps")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""Shipped primitives: the ship command, the manifest, and loading by name."""
+
+import json
+import pathlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3.common.monitor import Monitor
+
+import sb3_sbd
+from sb3_sbd import shipped
+from sb3_sbd.envs.agents import get_agents
+from sb3_sbd.ship import ship
+
+
+@pytest.fixture
+def zoo_run(tmp_path):
+    """A finished RL Zoo run folder of a (barely trained) JacoPick primitive, laid out as rl_zoo3 writes it."""
+    run_dir = tmp_path / "sac_sbd" / "JacoPick-v0_1"
+    (run_dir / "JacoPick-v0").mkdir(parents=True)
+    env = Monitor(gym.make("JacoPick-v0"), str(run_dir / "0"))
+    model = sb3_sbd.SACSBD("MlpPolicy", env, diversity_coef=0.01, learning_starts=100, seed=3).learn(150)
+    env.close()
+    model.save(run_dir / "JacoPick-v0.zip")
+    args = {"env": "JacoPick-v0", "seed": 3, "env_kwargs": None, "algo": "sac_sbd"}
+    (run_dir / "JacoPick-v0" / "args.yml").write_text(yaml.dump(args))
+    return run_dir
+
+
+def test_ship_writes_file_and_manifest(zoo_run, tmp_path, monkeypatch):
+    out = tmp_path / "primitives"
+    entry = ship(zoo_run, "jaco/pick-right", episodes=2, seed=0, out_dir=out)
+    assert entry["env_id"] == "JacoPick-v0" and entry["diversity_coef"] == 0.01 and entry["seed"] == 3
+    assert entry["steps"] == 150 and entry["eval_episodes"] == 2 and 0.0 <= entry["success_rate"] <= 1.0
+    assert entry["training_time_s"] > 0
+    assert json.loads((out / "manifest.json").read_text())["jaco/pick-right"] == entry
+
+    monkeypatch.setattr(shipped, "PRIMITIVES_DIR", out)
+    monkeypatch.setattr(shipped, "MANIFEST", out / "manifest.json")
+    assert shipped.shipped_primitives() == ["jaco/pick-right"]
+    primitive = shipped.load_primitive("jaco/pick-right")
+    model = sb3_sbd.SACSBD.load(zoo_run / "JacoPick-v0.zip")
+    obs, z = model.observation_space.sample(), np.ones(5, dtype=np.float32)
+    np.testing.assert_allclose(primitive.act(obs, z), model.predict(obs, state=z, deterministic=True)[0], atol=1e-5)
+
+    (out / "jaco" / "pick-right.npz").write_bytes(b"tampered")
+    with pytest.raises(ValueError, match="checksum"):
+        shipped.load_primitive("jaco/pick-right")
+    with pytest.raises(KeyError, match="No shipped primitive"):
+        shipped.load_primitive("jaco/fly")
+
+
+def test_unfinished_run_says_so(zoo_run):
+    (zoo_run / "JacoPick-v0.zip").unlink()
+    with pytest.raises(FileNotFoundError, match="not finished"):
+        ship(zoo_run, "x", episodes=1, seed=0, out_dir=zoo_run)
+    with pytest.raises(ValueError, match="not an RL Zoo run folder"):
+        ship(zoo_run.parent, "x", episodes=1, seed=0, out_dir=zoo_run)
+
+
+SHIPPED = shipped.shipped_primitives()
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_primitive_loads_and_fits_its_env(name):
+    primitive = sb3_sbd.load_primitive(name)
+    entry = primitive.metadata["manifest"]
+    assert primitive.metadata["env_id"] == entry["env_id"]
+    assert primitive.latent_dim == entry["latent_dim"] and primitive.metadata["diversity_coef"] == entry["diversity_coef"]
+    assert primitive.metadata["num_timesteps"] == entry["steps"]
+    env = gym.make(entry["env_id"], **entry["env_kwargs"])
+    (agent,) = get_agents(env)
+    assert primitive.observation_space.shape == (agent.obs_dim,) == env.observation_space.shape
+    assert primitive.action_space.shape == (agent.action_dim,) == env.action_space.shape
+    obs, _ = env.reset(seed=0)
+    action = primitive.act(obs, np.zeros(primitive.latent_dim))
+    assert env.action_space.contains(action)
+    assert pathlib.Path(shipped.primitive_path(name)).stat().st_size < 200_000
