@@ -1,0 +1,231 @@
+"""
+Compose frozen primitive skills with a PPO meta policy (Modular-SBD, or Modular with ``--modular``), evaluate it,
+save it, and optionally film a composed episode.
+
+Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior Diversification", ICLR 2020.
+
+Without arguments it trains a small Modular-SBD meta policy on JacoPickPushPlace-v0 from the primitives at their
+default paths (see ``--help``), and says how to train them when they are missing. Examples::
+
+    python examples/compose.py
+    python examples/compose.py --env AntPush-v0 --timesteps 200000 --eval-episodes 100
+    python examples/compose.py --env JacoPickPushPlace-v0 --primitive right=pick.zip --primitive right=place.zip \\
+        --primitive left=push.zip --video
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import pathlib
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import gymnasium as gym
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
+
+import sb3_sbd  # noqa: F401  (registers the environments)
+from sb3_sbd.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
+from sb3_sbd.policies.meta_policy import MetaPolicy
+from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
+
+PRIMITIVE_DIR = pathlib.Path("logs") / "primitives"
+
+
+@dataclass(frozen=True)
+class PrimitiveRecipe:
+    """How a default primitive is trained: its env id and env kwargs (``rl_zoo3 --env-kwargs`` syntax)."""
+
+    env_id: str
+    env_kwargs: str = ""
+
+    def folder(self, name: str, modular: bool) -> pathlib.Path:
+        return PRIMITIVE_DIR / (f"{name}-div0" if modular else name)
+
+    def path(self, name: str, modular: bool) -> pathlib.Path:
+        """Where ``rl_zoo3 train -f <folder>`` writes the model of its first run."""
+        return self.folder(name, modular) / "sac_sbd" / f"{self.env_id}_1" / f"{self.env_id}.zip"
+
+    def command(self, name: str, modular: bool) -> str:
+        kwargs = f" --env-kwargs {self.env_kwargs}" if self.env_kwargs else ""
+        diversity = " --hyperparams diversity_coef:0.0" if modular else ""
+        return f"rl_zoo3 train --algo sac_sbd --env {self.env_id}{kwargs}{diversity} -f {self.folder(name, modular)} --seed 0"
+
+
+RECIPES = {
+    "jaco-pick-right": PrimitiveRecipe("JacoPick-v0", "arm:\"'right'\""),
+    "jaco-place-center-right": PrimitiveRecipe("JacoPlaceCenter-v0"),
+    "jaco-place-towards-arm-right": PrimitiveRecipe("JacoPlaceTowardsArm-v0"),
+    "jaco-push-left": PrimitiveRecipe("JacoPush-v0", "arm:\"'left'\""),
+    **{f"ant-{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0") for d in ("up", "down", "left", "right")},
+}
+
+# The paper's composite tasks: default skills per agent (by recipe name) and T_low. Bar-Moving reuses the
+# right-arm primitives on the left arm, as the paper's reference does.
+TASKS: dict[str, tuple[dict[str, list[str]], int]] = {
+    "JacoPickPushPlace-v0": ({"right": ["jaco-pick-right", "jaco-place-center-right"], "left": ["jaco-push-left"]}, 1),
+    "JacoBarMoving-v0": (
+        {
+            "right": ["jaco-pick-right", "jaco-place-towards-arm-right"],
+            "left": ["jaco-pick-right", "jaco-place-towards-arm-right"],
+        },
+        1,
+    ),
+    "AntPush-v0": ({f"ant{i}": [f"ant-{d}" for d in ("up", "down", "left", "right")] for i in (0, 1)}, 5),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0].strip(), formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    parser.add_argument(
+        "--env",
+        default="JacoPickPushPlace-v0",
+        help=f"composite task: a multi-agent env id ({', '.join(TASKS)} have default primitives; "
+        "'module:EnvId' imports the module that registers it)",
+    )
+    parser.add_argument(
+        "--primitive",
+        action="append",
+        default=[],
+        metavar="AGENT=PATH",
+        help="a skill of an agent: a saved SACSBD zip or a FrozenPrimitive .npz; repeat it, in skill order, for every "
+        f"skill of every agent. Default for the paper's tasks: the primitives under {PRIMITIVE_DIR}/ that the printed "
+        "rl_zoo3 commands train",
+    )
+    parser.add_argument(
+        "--modular",
+        action="store_true",
+        help="the Modular baseline: the meta policy picks skills only (z = 0) and the default primitives are the "
+        "diversity-0 ones",
+    )
+    parser.add_argument(
+        "--skill-interval", type=int, default=None, help="T_low, env steps per meta step (default: 1 for Jaco, 5 for Ant)"
+    )
+    parser.add_argument("--timesteps", type=int, default=10_000, help="PPO training steps (meta steps)")
+    parser.add_argument("--n-envs", type=int, default=1, help="parallel training envs (DummyVecEnv)")
+    parser.add_argument("--n-steps", type=int, default=1024, help="PPO rollout length per env")
+    parser.add_argument("--batch-size", type=int, default=64, help="PPO minibatch size")
+    parser.add_argument("--eval-episodes", type=int, default=20, help="deterministic evaluation episodes (the paper: 100)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of training (evaluation uses seed + 1000)")
+    parser.add_argument(
+        "--log-dir",
+        type=pathlib.Path,
+        default=None,
+        help="where the Monitor logs, the model (meta_policy.zip), the success curve and the video go "
+        "(default: logs/compose/<env>_<method>_seed<seed>)",
+    )
+    parser.add_argument("--video", action="store_true", help="write an mp4 of one deterministic composed episode")
+    parser.add_argument("--verbose", type=int, default=0, help="PPO verbosity (0: quiet, 1: training logs)")
+    return parser
+
+
+def resolve_primitives(args: argparse.Namespace) -> dict[str, list[str]]:
+    """The primitive paths per agent: from ``--primitive``, else the task's defaults."""
+    if args.primitive:
+        primitives: dict[str, list[str]] = {}
+        for item in args.primitive:
+            agent, sep, path = item.partition("=")
+            if not sep or not agent or not path:
+                raise SystemExit(f"--primitive takes AGENT=PATH, got {item!r}")
+            primitives.setdefault(agent, []).append(path)
+        return primitives
+    if args.env not in TASKS:
+        raise SystemExit(f"{args.env} has no default primitives: give them with --primitive AGENT=PATH")
+    skills, _ = TASKS[args.env]
+    return {agent: [str(RECIPES[name].path(name, args.modular)) for name in names] for agent, names in skills.items()}
+
+
+def missing_primitives_message(args: argparse.Namespace, primitives: dict[str, list[str]]) -> str | None:
+    missing = sorted({path for paths in primitives.values() for path in paths if not pathlib.Path(path).is_file()})
+    if not missing:
+        return None
+    lines = [f"Missing primitive(s): {', '.join(missing)}."]
+    if not args.primitive:
+        skills, _ = TASKS[args.env]
+        names = sorted({name for agent_names in skills.values() for name in agent_names})
+        lines.append("Train them with (each takes hours on the reference budget; add -n 20000 for a quick try):")
+        lines += [f"  {RECIPES[name].command(name, args.modular)}" for name in names]
+    return "\n".join(lines)
+
+
+def wrap(env: gym.Env, primitives: dict[str, list[str]], skill_interval: int, behavior: bool) -> gym.Env:
+    """The meta-level env PPO trains on."""
+    hierarchical = HierarchicalSkillEnv(env, primitives, skill_interval=skill_interval, behavior=behavior)
+    return FlatHybridAction(hierarchical) if behavior else hierarchical
+
+
+def record_video(model: PPO, args: argparse.Namespace, wrapper: functools.partial, path: pathlib.Path) -> int:
+    """Film one deterministic episode at every env step (not only at meta steps); returns the number of frames."""
+    import imageio
+
+    base = gym.make(args.env, render_mode="rgb_array")
+    frames_env = gym.wrappers.RenderCollection(base)
+    env = wrapper(frames_env)
+    obs, _ = env.reset(seed=args.seed + 2000)
+    done = False
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, _ = env.step(action)
+        done = terminated or truncated
+    frames = frames_env.render()  # RenderCollection: the list of frames since the reset
+    env.close()
+    imageio.mimsave(path, frames, fps=base.metadata.get("render_fps", 30))  # type: ignore[arg-type]
+    return len(frames)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    primitives = resolve_primitives(args)
+    message = missing_primitives_message(args, primitives)
+    if message:
+        print(message, file=sys.stderr)
+        return 2
+    behavior = not args.modular
+    method = "Modular-SBD" if behavior else "Modular"
+    skill_interval = args.skill_interval or TASKS.get(args.env, ({}, 1))[1]
+    log_dir = args.log_dir or pathlib.Path("logs") / "compose" / f"{args.env.split(':')[-1]}_{method}_seed{args.seed}"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    wrapper = functools.partial(wrap, primitives=primitives, skill_interval=skill_interval, behavior=behavior)
+
+    monitor_kwargs = {"info_keywords": ("is_success",)}
+    env = make_vec_env(
+        args.env, args.n_envs, args.seed, monitor_dir=str(log_dir), wrapper_class=wrapper, monitor_kwargs=monitor_kwargs
+    )
+    model = PPO(
+        MetaPolicy,
+        env,
+        learning_rate=3e-4,
+        n_steps=args.n_steps,
+        batch_size=args.batch_size,
+        gamma=0.99,
+        gae_lambda=0.95,
+        clip_range=0.2,
+        vf_coef=0.5,
+        seed=args.seed,
+        verbose=args.verbose,
+        device="cpu",
+    )
+    skills = {agent: [pathlib.Path(path).stem for path in paths] for agent, paths in primitives.items()}
+    print(f"{method} on {args.env}: skills {skills}, T_low = {skill_interval}, {args.timesteps} meta steps")
+    model.learn(args.timesteps)
+    model.save(log_dir / "meta_policy.zip")
+
+    eval_env = make_vec_env(args.env, 1, args.seed + 1000, wrapper_class=wrapper)
+    result = evaluate_success(model, eval_env, n_eval_episodes=args.eval_episodes)
+    print(f"success rate: {result} (mean return {result.returns.mean():.2f})")
+
+    charged = {method: primitive_training_steps(path for paths in primitives.values() for path in paths)}
+    plot_success_curves({method: [log_dir]}, log_dir / "success_curve.png", primitive_steps=charged, title=args.env)
+    print(f"saved {log_dir / 'meta_policy.zip'} and {log_dir / 'success_curve.png'}")
+    if args.video:
+        n_frames = record_video(model, args, wrapper, log_dir / "episode.mp4")
+        print(f"saved {log_dir / 'episode.mp4'} ({n_frames} frames)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+# RL Zoo hyperparameters of the meta policy of Modular-SBD (Lee, Yang, Lim, ICLR 2020): stock PPO with
+# sb3_sbd's MetaPolicy (3 x 64 ReLU, categorical skill x Gaussian z per agent) on the hierarchical env of
+# frozen primitives. Paper: lr 3e-4, clip 0.2, GAE 0.95, gamma 0.99, value coef 0.5; T_low 1 (Jaco), 5 (Ant).
+# The Modular baseline (skills only, diversity-0 primitives) is in ppo_modular.yml.
+#
+#   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo.yml
+#
+# n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
+# and the success curves of sb3_sbd.evaluation count env steps. Primitive paths are relative to the working
+# directory: `python examples/compose.py` prints the rl_zoo3 commands that train them there.
+
+default: &defaults
+  policy: sb3_sbd.policies.meta_policy.MetaPolicy
+  learning_rate: !!float 3e-4
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  vf_coef: 0.5
+  ent_coef: 0.0
+  monitor_kwargs: dict(info_keywords=('is_success',))
+
+JacoPickPushPlace-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e6  # 2M env steps (the reference's budget)
+  env_wrapper:
+    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+        primitives:
+          right:
+            - logs/primitives/jaco-pick-right/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
+            - logs/primitives/jaco-place-center-right/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
+          left:
+            - logs/primitives/jaco-push-left/sac_sbd/JacoPush-v0_1/JacoPush-v0.zip
+        skill_interval: 1
+    - sb3_sbd.wrappers.FlatHybridAction
+
+JacoBarMoving-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e6  # 2M env steps; the left arm reuses the right-arm primitives, as the reference does
+  env_wrapper:
+    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+        primitives:
+          right:
+            - logs/primitives/jaco-pick-right/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
+            - logs/primitives/jaco-place-towards-arm-right/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+          left:
+            - logs/primitives/jaco-pick-right/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
+            - logs/primitives/jaco-place-towards-arm-right/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+        skill_interval: 1
+    - sb3_sbd.wrappers.FlatHybridAction
+
+AntPush-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e5  # 2e5 meta steps = 1M env steps at T_low = 5 (the reference's budget)
+  env_wrapper:
+    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+        primitives:
+          ant0:
+            - logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
+            - logs/primitives/ant-down/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
+            - logs/primitives/ant-left/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
+            - logs/primitives/ant-right/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+          ant1:
+            - logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
+            - logs/primitives/ant-down/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
+            - logs/primitives/ant-left/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
+            - logs/primitives/ant-right/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+        skill_interval: 5
+    - sb3_sbd.wrappers.FlatHybridAction

@@ -1,0 +1,70 @@
+# RL Zoo hyperparameters of the Modular baseline's meta policy: stock PPO with sb3_sbd's MetaPolicy picks one
+# skill per agent (MultiDiscrete actions, z = 0) every T_low env steps; the primitives were trained with
+# diversity_coef 0. The Modular-SBD entries (skill and behavior embedding per agent) are in ppo.yml.
+#
+#   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo_modular.yml
+#
+# n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
+# and the success curves of sb3_sbd.evaluation count env steps. Primitive paths are relative to the working
+# directory: `python examples/compose.py --modular` prints the rl_zoo3 commands that train them there.
+
+default: &defaults
+  policy: sb3_sbd.policies.meta_policy.MetaPolicy
+  learning_rate: !!float 3e-4
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  vf_coef: 0.5
+  ent_coef: 0.0
+  monitor_kwargs: dict(info_keywords=('is_success',))
+
+JacoPickPushPlace-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e6  # 2M env steps (the reference's budget)
+  env_wrapper:
+    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+        primitives:
+          right:
+            - logs/primitives/jaco-pick-right-div0/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
+            - logs/primitives/jaco-place-center-right-div0/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
+          left:
+            - logs/primitives/jaco-push-left-div0/sac_sbd/JacoPush-v0_1/JacoPush-v0.zip
+        skill_interval: 1
+        behavior: false
+
+JacoBarMoving-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e6  # 2M env steps; the left arm reuses the right-arm primitives, as the reference does
+  env_wrapper:
+    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+        primitives:
+          right:
+            - logs/primitives/jaco-pick-right-div0/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
+            - logs/primitives/jaco-place-towards-arm-right-div0/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+          left:
+            - logs/primitives/jaco-pick-right-div0/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
+            - logs/primitives/jaco-place-towards-arm-right-div0/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+        skill_interval: 1
+        behavior: false
+
+AntPush-v0:
+  <<: *defaults
+  n_timesteps: !!float 2e5  # 2e5 meta steps = 1M env steps at T_low = 5 (the reference's budget)
+  env_wrapper:
+    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+        primitives:
+          ant0:
+            - logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
+            - logs/primitives/ant-down-div0/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
+            - logs/primitives/ant-left-div0/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
+            - logs/primitives/ant-right-div0/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+          ant1:
+            - logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
+            - logs/primitives/ant-down-div0/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
+            - logs/primitives/ant-left-div0/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
+            - logs/primitives/ant-right-div0/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+        skill_interval: 5
+        behavior: false

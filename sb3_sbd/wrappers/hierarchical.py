@@ -1,0 +1,213 @@
+"""Skill composition: frozen primitives behind an env whose actions are a skill (and z) per agent every T_low steps."""
+
+from __future__ import annotations
+
+import pathlib
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, SupportsFloat, Union
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sb3_sbd.envs.agents import get_agents
+from sb3_sbd.policies.meta_policy import HybridBox
+from sb3_sbd.primitives import FrozenPrimitive, as_primitive
+
+if TYPE_CHECKING:
+    from sb3_sbd.sac_sbd import SACSBD
+
+PrimitiveLike = Union[str, pathlib.Path, "SACSBD", FrozenPrimitive]
+
+
+def _skill_name(primitive: PrimitiveLike, index: int) -> str:
+    return pathlib.Path(primitive).stem if isinstance(primitive, (str, pathlib.Path)) else f"skill {index}"
+
+
+class HierarchicalSkillEnv(gym.Wrapper):
+    """
+    The meta-level environment of skill composition (Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills
+    via Skill Behavior Diversification", ICLR 2020): every ``skill_interval`` (T_low) env steps it takes one meta
+    action, a skill index per agent and, with ``behavior=True``, a behavior embedding z per agent. For T_low steps
+    each agent's chosen primitive then acts deterministically on that agent's own observation and its z, and the
+    actions are assembled into the joint action with the agent layout the env publishes (``env.unwrapped.agents``).
+
+    - Action space: ``Dict(skill=MultiDiscrete([m_1, ..., m_N]), z=Box(N, latent_dim))`` with ``behavior=True``
+      (Modular-SBD); ``MultiDiscrete([m_1, ..., m_N])`` with ``behavior=False`` (Modular: the primitives get
+      z = 0, the prior's mean). Agents are ordered as in the env's layout. For PPO, wrap the Dict version with
+      :class:`FlatHybridAction`; the MultiDiscrete version goes to PPO as it is.
+    - Observation: the env's full observation.
+    - Reward: the sum of env rewards over the interval. An episode that ends inside an interval ends the meta step.
+    - ``info``: the env's info of the last step (``is_success`` and the reward terms), plus ``skills`` (the chosen
+      index per agent), ``skill_names`` and ``env_steps`` (env steps this meta step took).
+
+    Primitives are given per agent name, as saved SACSBD zips, ``.npz`` files of ``FrozenPrimitive.save``,
+    SACSBD models or ``FrozenPrimitive`` objects; a skill's index is its position in the agent's list. They run in
+    the env process, on CPU, without gradients. A primitive whose observation or action shape does not fit its
+    agent is refused with an error naming agent, skill, expected and actual shapes.
+
+    :param env: a multi-agent env with a flat Box observation, a Box action and an ``agents`` layout
+    :param primitives: skill list per agent name, e.g. ``{"right": [pick, place], "left": [push]}``; every agent of
+        the env needs at least one skill
+    :param skill_interval: T_low, env steps per meta step (the paper: 1 for Jaco, 5 for Ant)
+    :param behavior: whether the meta policy chooses the behavior embeddings (False: the Modular baseline)
+    :param latent_bound: bound of every entry of z in the action space (z is clipped to it); 3 is three standard
+        deviations of the prior N(0, I) the primitives were trained with
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        primitives: Mapping[str, Sequence[PrimitiveLike]],
+        skill_interval: int = 1,
+        behavior: bool = True,
+        latent_bound: float = 3.0,
+    ) -> None:
+        super().__init__(env)
+        if not isinstance(skill_interval, (int, np.integer)) or skill_interval < 1:
+            raise ValueError(f"skill_interval must be a positive integer, got {skill_interval!r}")
+        if not isinstance(env.observation_space, spaces.Box) or len(env.observation_space.shape) != 1:
+            raise ValueError(f"HierarchicalSkillEnv needs a flat Box observation space, got {env.observation_space}")
+        if not isinstance(env.action_space, spaces.Box) or len(env.action_space.shape) != 1:
+            raise ValueError(f"HierarchicalSkillEnv needs a flat Box action space, got {env.action_space}")
+        self.agents = get_agents(env)
+        names = [agent.name for agent in self.agents]
+        unknown = sorted(set(primitives) - set(names))
+        missing = [name for name in names if not primitives.get(name)]
+        if unknown or missing:
+            raise ValueError(
+                f"Primitives are given per agent of {type(env.unwrapped).__name__}, whose agents are {names}: "
+                + (f"unknown agent(s) {unknown}" if unknown else "")
+                + ("; " if unknown and missing else "")
+                + (f"no primitive for agent(s) {missing}" if missing else "")
+            )
+        self.skill_interval = int(skill_interval)
+        self.behavior = bool(behavior)
+        self.skills: tuple[tuple[FrozenPrimitive, ...], ...] = tuple(
+            tuple(as_primitive(p) for p in primitives[name]) for name in names
+        )
+        self.skill_names: tuple[tuple[str, ...], ...] = tuple(
+            tuple(_skill_name(p, k) for k, p in enumerate(primitives[name])) for name in names
+        )
+        self._check_primitives()
+        self.skill_counts = tuple(len(agent_skills) for agent_skills in self.skills)
+        skill_space = spaces.MultiDiscrete(list(self.skill_counts))
+        if self.behavior:
+            self.latent_dim = self.skills[0][0].latent_dim
+            self.action_space = spaces.Dict(
+                {
+                    "skill": skill_space,
+                    "z": spaces.Box(-latent_bound, latent_bound, (len(self.agents), self.latent_dim), dtype=np.float32),
+                }
+            )
+        else:
+            self.latent_dim = 0
+            self.action_space = skill_space
+        self.latent_bound = float(latent_bound)
+        self._action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+        self._obs: np.ndarray | None = None
+
+    def _check_primitives(self) -> None:
+        reference = self.skills[0][0].latent_dim
+        for agent, agent_skills, names in zip(self.agents, self.skills, self.skill_names, strict=True):
+            for k, (primitive, name) in enumerate(zip(agent_skills, names, strict=True)):
+                where = f"Agent {agent.name!r}, skill {k} ({name})"
+                for what, expected, actual in (
+                    ("observation", (agent.obs_dim,), primitive.observation_space.shape),
+                    ("action", (agent.action_dim,), primitive.action_space.shape),
+                ):
+                    if tuple(actual) != expected:
+                        raise ValueError(
+                            f"{where}: the primitive's {what} shape is {tuple(actual)}, the agent's is {expected}"
+                        )
+                if self.behavior and primitive.latent_dim != reference:
+                    raise ValueError(
+                        f"{where}: the primitive's behavior embedding has size {primitive.latent_dim}, expected {reference} "
+                        f"(that of agent {self.agents[0].name!r}, skill 0): the meta policy gives every agent a z of one size"
+                    )
+
+    def _parse(self, action: Any) -> tuple[list[int], np.ndarray | None]:
+        n_agents = len(self.agents)
+        if self.behavior:
+            skills = np.asarray(action["skill"], dtype=np.int64).reshape(n_agents).tolist()
+            latents = np.asarray(action["z"], dtype=np.float32).reshape(n_agents, self.latent_dim)
+            latents = np.minimum(np.maximum(latents, -self.latent_bound), self.latent_bound)
+        else:
+            skills, latents = np.asarray(action, dtype=np.int64).reshape(n_agents).tolist(), None
+        # plain Python on a few entries: cheaper than numpy, and this runs at every meta step
+        if not all(0 <= skill < count for skill, count in zip(skills, self.skill_counts, strict=True)):
+            raise ValueError(f"Skill indices {skills} outside the skill counts {list(self.skill_counts)}")
+        return skills, latents
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs = obs
+        return obs, info
+
+    def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._obs is None:
+            raise RuntimeError("Call reset() before step()")
+        skills, latents = self._parse(action)
+        primitives = [agent_skills[skill] for agent_skills, skill in zip(self.skills, skills, strict=True)]
+        if latents is None:
+            zs = [np.zeros(primitive.latent_dim, dtype=np.float32) for primitive in primitives]
+        else:
+            zs = list(latents)
+        chosen = [
+            (agent.obs_indices, agent.action_indices, primitive.act, z)
+            for agent, primitive, z in zip(self.agents, primitives, zs, strict=True)
+        ]
+        total = 0.0
+        terminated = truncated = False
+        info: dict[str, Any] = {}
+        obs = self._obs
+        env_steps = 0
+        while env_steps < self.skill_interval and not (terminated or truncated):
+            joint = self._action.copy()
+            for obs_indices, action_indices, act, z in chosen:
+                joint[action_indices] = act(obs[obs_indices], z)
+            obs, reward, terminated, truncated, info = self.env.step(joint)
+            total += float(reward)
+            env_steps += 1
+        self._obs = obs
+        info = dict(info)
+        info["skills"] = np.array(skills)
+        info["skill_names"] = tuple(names[skill] for names, skill in zip(self.skill_names, skills, strict=True))
+        info["env_steps"] = env_steps
+        return obs, total, terminated, truncated, info
+
+
+class FlatHybridAction(gym.ActionWrapper):
+    """
+    Presents the ``Dict(skill, z)`` action space of :class:`HierarchicalSkillEnv` (``behavior=True``) to stock
+    Stable-Baselines3 as a flat :class:`~sb3_sbd.policies.meta_policy.HybridBox`: the skill index of each agent
+    (a float, rounded and clipped here), then each agent's behavior embedding. Use it with
+    :class:`~sb3_sbd.policies.meta_policy.MetaPolicy`, whose distribution is categorical on the skill entries and
+    Gaussian on the rest (Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior
+    Diversification", ICLR 2020).
+
+    :param env: an env with a ``Dict(skill=MultiDiscrete, z=Box(n_agents, latent_dim))`` action space
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        space = env.action_space
+        if not (
+            isinstance(space, spaces.Dict)
+            and isinstance(space.spaces.get("skill"), spaces.MultiDiscrete)
+            and isinstance(space.spaces.get("z"), spaces.Box)
+        ):
+            raise ValueError(
+                f"FlatHybridAction flattens a Dict(skill=MultiDiscrete, z=Box) action space, got {space}. "
+                "A HierarchicalSkillEnv with behavior=False already has a MultiDiscrete action space that PPO takes as is."
+            )
+        skill_space, z_space = space["skill"], space["z"]
+        assert isinstance(skill_space, spaces.MultiDiscrete) and isinstance(z_space, spaces.Box)
+        if z_space.shape != (len(skill_space.nvec), z_space.shape[-1]):
+            raise ValueError(f"z must have shape (n_agents, latent_dim) = ({len(skill_space.nvec)}, d), got {z_space.shape}")
+        self.action_space = HybridBox(skill_space.nvec.tolist(), z_space.shape[-1], latent_bound=float(np.max(z_space.high)))
+
+    def action(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        assert isinstance(self.action_space, HybridBox)
+        skills, latents = self.action_space.split(action)
+        return {"skill": skills, "z": latents}

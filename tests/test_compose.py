@@ -1,0 +1,161 @@
+"""examples/compose.py: options, the missing-primitives message, a small run on a toy task, the default on Jaco."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import pathlib
+import subprocess
+import sys
+
+import gymnasium as gym
+import imageio.v3 as iio
+import numpy as np
+import pytest
+import yaml
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from toy_envs import PointReach
+
+from sb3_sbd.evaluation import success_curve
+from sb3_sbd.policies.meta_policy import HybridBox, MetaPolicy
+from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.sac_sbd import SACSBD
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+SCRIPT = ROOT / "examples" / "compose.py"
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "PYTHONPATH": str(ROOT / "tests")}
+
+
+def load_compose():
+    spec = importlib.util.spec_from_file_location("compose", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["compose"] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+compose = load_compose()
+
+
+def train_primitive(env: gym.Env, path: pathlib.Path, steps: int = 300, diversity_coef: float = 0.1) -> str:
+    model = SACSBD("MlpPolicy", env, latent_dim=5, diversity_coef=diversity_coef, learning_starts=100, seed=0, device="cpu")
+    model.learn(steps)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(path)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def toy_primitives(tmp_path_factory) -> list[str]:
+    """A SACSBD zip and, as a second skill, the same actor frozen to an .npz."""
+    folder = tmp_path_factory.mktemp("toy_primitives")
+    zip_path = train_primitive(PointReach(), folder / "reach.zip", steps=200)
+    FrozenPrimitive.load(zip_path).save(folder / "reach.npz")
+    return [zip_path, str(folder / "reach.npz")]
+
+
+def test_help_documents_every_option() -> None:
+    out = subprocess.run([sys.executable, str(SCRIPT), "--help"], env=ENV, capture_output=True, text=True, check=True).stdout
+    actions = [action for action in compose.build_parser()._actions if action.dest != "help"]
+    assert len(actions) == 13
+    for action in actions:
+        assert action.help, action.option_strings
+        assert action.option_strings[0] in out
+    assert "rl_zoo3 commands" in out and "T_low" in out
+
+
+def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert compose.main([]) == 2
+    err = capsys.readouterr().err
+    assert "Missing primitive(s)" in err
+    assert "rl_zoo3 train --algo sac_sbd --env JacoPick-v0 --env-kwargs arm:\"'right'\"" in err
+    assert "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --env-kwargs arm:\"'left'\"" in err
+    assert "JacoPlaceCenter-v0" in err
+    assert compose.main(["--modular"]) == 2
+    assert "--hyperparams diversity_coef:0.0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("modular", [False, True])
+def test_small_run_on_a_toy_task(tmp_path, toy_primitives, capsys, modular) -> None:
+    reach, reach2 = toy_primitives
+    argv = ["--env", "toy_envs:TwoPointReach-v0", "--primitive", f"a={reach}", "--primitive", f"a={reach2}"]
+    argv += ["--primitive", f"b={reach}", "--timesteps", "256", "--n-steps", "128", "--eval-episodes", "3"]
+    argv += ["--skill-interval", "2", "--log-dir", str(tmp_path), "--video"]
+    assert compose.main(argv + (["--modular"] if modular else [])) == 0
+    out = capsys.readouterr().out
+    assert "success rate:" in out and "(3 episodes)" in out
+    model = PPO.load(tmp_path / "meta_policy.zip", device="cpu")
+    assert isinstance(model.policy, MetaPolicy)
+    assert model.action_space.shape == ((2,) if modular else (2 + 2 * 5,))
+    assert (tmp_path / "success_curve.png").read_bytes()[:4] == b"\x89PNG"
+    frames = iio.imread(tmp_path / "episode.mp4")
+    assert frames.shape[0] == 21 and frames.shape[-1] == 3  # reset frame + 20 env steps, not 10 meta steps
+    assert np.any(frames != frames[0])
+
+
+@pytest.mark.slow
+def test_default_run_on_jaco(tmp_path, monkeypatch, capsys) -> None:
+    """The no-argument default, with primitives trained for a few hundred steps at the default paths."""
+    monkeypatch.chdir(tmp_path)
+    names = sorted({name for names in compose.TASKS["JacoPickPushPlace-v0"][0].values() for name in names})
+    for env_id in ["JacoPickPushPlace-v0"] + [compose.RECIPES[name].env_id for name in names]:
+        try:
+            gym.make(env_id).close()
+        except ModuleNotFoundError as e:
+            pytest.skip(f"{env_id} is not available yet: {e}")
+    for name in names:
+        recipe = compose.RECIPES[name]
+        kwargs = {"arm": "right" if "right" in name else "left"} if recipe.env_kwargs else {}
+        train_primitive(gym.make(recipe.env_id, **kwargs), tmp_path / recipe.path(name, modular=False))
+    assert compose.main(["--timesteps", "2048", "--eval-episodes", "2", "--video"]) == 0
+    log_dir = tmp_path / "logs" / "compose" / "JacoPickPushPlace-v0_Modular-SBD_seed0"
+    assert (log_dir / "meta_policy.zip").is_file() and (log_dir / "episode.mp4").is_file()
+    assert "success rate:" in capsys.readouterr().out
+
+
+def test_zoo_config_matches_the_paper_and_the_example() -> None:
+    from rl_zoo3.utils import get_class_by_name, get_wrapper_class
+
+    for name, modular in (("ppo.yml", False), ("ppo_modular.yml", True)):
+        config = yaml.safe_load((ROOT / "hyperparams" / name).read_text())
+        assert set(compose.TASKS) <= set(config)
+        for env_id in compose.TASKS:
+            params = config[env_id]
+            assert get_class_by_name(params["policy"]) is MetaPolicy
+            assert params["learning_rate"] == 3e-4 and params["clip_range"] == 0.2 and params["gae_lambda"] == 0.95
+            assert params["gamma"] == 0.99 and params["vf_coef"] == 0.5
+            assert eval(params["monitor_kwargs"]) == {"info_keywords": ("is_success",)}
+            hierarchical = params["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"]
+            expected = compose.resolve_primitives(
+                compose.build_parser().parse_args(["--env", env_id] + ["--modular"] * modular)
+            )
+            assert hierarchical["primitives"] == expected, (name, env_id)
+            assert hierarchical["skill_interval"] == compose.TASKS[env_id][1]
+            assert hierarchical.get("behavior", True) is not modular
+            assert (len(params["env_wrapper"]) == 1) is modular  # FlatHybridAction for Modular-SBD only
+            assert callable(get_wrapper_class(params))
+
+
+@pytest.mark.parametrize("modular", [False, True])
+def test_rl_zoo_trains_the_meta_policy(tmp_path, toy_primitives, modular) -> None:
+    """`rl_zoo3 train --algo ppo` with the hierarchical env as env_wrapper and MetaPolicy as policy."""
+    reach, reach2 = toy_primitives
+    params = yaml.safe_load((ROOT / "hyperparams" / ("ppo_modular.yml" if modular else "ppo.yml")).read_text())["AntPush-v0"]
+    params["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"].update(
+        primitives={"a": [reach, reach2], "b": [reach]}, skill_interval=2
+    )
+    (tmp_path / "ppo.yml").write_text(yaml.safe_dump({"TwoPointReach-v0": params}))
+    zoo = [sys.executable, "-m", "rl_zoo3.cli", "train", "--algo", "ppo", "--env", "TwoPointReach-v0"]
+    zoo += ["--gym-packages", "toy_envs", "-conf", "ppo.yml", "-n", "256", "-f", "logs", "--eval-freq", "-1"]
+    zoo += ["--hyperparams", "n_steps:128", "--seed", "0"]
+    result = subprocess.run(zoo, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_dir = tmp_path / "logs" / "ppo" / "TwoPointReach-v0_1"
+    model = PPO.load(run_dir / "TwoPointReach-v0.zip", device="cpu")
+    assert isinstance(model.policy, MetaPolicy)
+    assert isinstance(model.action_space, spaces.MultiDiscrete if modular else HybridBox)
+    steps, success = success_curve(run_dir, window=10)
+    assert steps[-1] >= 256 and len(steps) == len(success)  # env steps (T_low = 2), is_success recorded

@@ -1,0 +1,148 @@
+"""Success rates (pooled Bernoulli std, across seeds), charged primitive steps, learning curves."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.monitor import Monitor
+
+from sb3_sbd.evaluation import (
+    SuccessRate,
+    bernoulli_std,
+    evaluate_success,
+    format_table,
+    plot_success_curves,
+    primitive_training_steps,
+    success_curve,
+    summarize_seeds,
+)
+from sb3_sbd.primitives import FrozenPrimitive
+
+
+class EveryFourth(gym.Env):
+    """Episodes of 3 steps; episode k (from 0) succeeds iff k % 4 == 0 and returns k."""
+
+    def __init__(self, report: bool = True) -> None:
+        self.observation_space = spaces.Box(-1, 1, (1,), dtype=np.float32)
+        self.action_space = spaces.Box(-1, 1, (1,), dtype=np.float32)
+        self.report = report
+        self.episode = -1
+        self.t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.episode += 1
+        self.t = 0
+        return np.zeros(1, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        info = {"is_success": self.episode % 4 == 0} if self.report else {}
+        return np.zeros(1, dtype=np.float32), float(self.episode) / 3, False, self.t == 3, info
+
+
+class Zero:
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        return np.zeros((len(observation), 1), dtype=np.float32), None
+
+
+def test_bernoulli_std_matches_the_papers_table() -> None:
+    # Table 1 of the paper: Modular-SBD 0.902 +- 0.298, Modular 0.324 +- 0.468, Bar-Moving 0.950 +- 0.218
+    for p, std in ((0.902, 0.298), (0.324, 0.468), (0.950, 0.218)):
+        successes = np.zeros(1000, dtype=bool)
+        successes[: round(p * 1000)] = True
+        assert bernoulli_std(successes) == pytest.approx(std, abs=1e-3)
+    assert bernoulli_std([True, True, True]) == 0.0
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_evaluate_success_counts_episode_ends(n_envs: int) -> None:
+    env = make_vec_env(EveryFourth, n_envs=n_envs)  # Monitor-wrapped, as in training
+    result = evaluate_success(Zero(), env, n_eval_episodes=8)
+    assert result.n_episodes == 8 and len(result.returns) == 8
+    assert result.mean == 0.25 and result.std == pytest.approx(math.sqrt(0.25 * 0.75))
+    np.testing.assert_array_equal(result.lengths, 3)
+    if n_envs == 1:
+        np.testing.assert_array_equal(result.successes, [True, False, False, False] * 2)
+        np.testing.assert_allclose(result.returns, np.arange(8))
+    assert str(result) == "0.250 +- 0.433 (8 episodes)"
+    with pytest.raises(KeyError, match="is_success"):
+        evaluate_success(Zero(), make_vec_env(EveryFourth, env_kwargs={"report": False}), n_eval_episodes=2)
+
+
+def test_summarize_seeds() -> None:
+    def rate(successes):
+        successes = np.asarray(successes, dtype=bool)
+        return SuccessRate(successes, np.zeros(len(successes)), np.ones(len(successes)))
+
+    summary = summarize_seeds([rate([1, 1, 1, 1]), rate([1, 0, 0, 0]), rate([0, 0])])
+    np.testing.assert_allclose(summary.rates, [1.0, 0.25, 0.0])
+    assert summary.mean == pytest.approx(1.25 / 3)
+    assert summary.std == pytest.approx(np.std([1.0, 0.25, 0.0]))
+    assert summary.pooled.n_episodes == 10 and summary.pooled.mean == pytest.approx(0.5)
+    assert summary.pooled.std == pytest.approx(0.5)
+    table = format_table({"Modular-SBD": {"Task": summary}, "Modular": {"Task": rate([0, 0]), "Other": rate([1])}})
+    assert table.splitlines() == [
+        "| method | Task | Other |",
+        "| --- | --- | --- |",
+        "| Modular-SBD | 0.500 +- 0.500 |  |",
+        "| Modular | 0.000 +- 0.000 | 1.000 +- 0.000 |",
+    ]
+    with pytest.raises(ValueError):
+        summarize_seeds([])
+
+
+def test_primitive_training_steps(tmp_path) -> None:
+    def primitive(steps):
+        weights = [(np.zeros((2, 6)), np.zeros(2))]
+        box = spaces.Box(-1, 1, (4,), dtype=np.float32)
+        return FrozenPrimitive(weights, box, spaces.Box(-1, 1, (2,), dtype=np.float32), 2, metadata={"num_timesteps": steps})
+
+    pick, push = primitive(300_000), primitive(200_000)
+    pick.save(tmp_path / "pick.npz")
+    # a file listed for two agents counts once, as does an object listed twice
+    assert primitive_training_steps([tmp_path / "pick.npz", str(tmp_path / "pick.npz"), push, push]) == 500_000
+    unrecorded = FrozenPrimitive(pick.weights, pick.observation_space, pick.action_space, pick.latent_dim)
+    with pytest.raises(ValueError, match="does not record"):
+        primitive_training_steps([unrecorded])
+
+
+def write_monitor_run(log_dir, n_episodes: int, info_keywords=("is_success",)) -> None:
+    log_dir.mkdir(parents=True, exist_ok=True)
+    env = Monitor(EveryFourth(), str(log_dir / "0"), info_keywords=info_keywords)
+    for _ in range(n_episodes):
+        env.reset()
+        done = False
+        while not done:
+            *_, truncated, _ = env.step(np.zeros(1))
+            done = truncated
+    env.close()
+
+
+def test_success_curve_and_plot(tmp_path) -> None:
+    write_monitor_run(tmp_path / "sbd_seed0", 12)
+    write_monitor_run(tmp_path / "sbd_seed1", 8)
+    write_monitor_run(tmp_path / "flat", 8)
+    steps, success = success_curve(tmp_path / "sbd_seed0", window=4)
+    np.testing.assert_array_equal(steps, 3 * np.arange(1, 13))
+    np.testing.assert_allclose(success[:5], [1.0, 0.5, 1 / 3, 0.25, 0.25])
+    png = tmp_path / "curves.png"
+    figure = plot_success_curves(
+        {"Modular-SBD": [tmp_path / "sbd_seed0", tmp_path / "sbd_seed1"], "flat": [tmp_path / "flat"]},
+        png,
+        primitive_steps={"Modular-SBD": 1000},
+        window=4,
+    )
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    sbd_line, flat_line = figure.axes[0].get_lines()
+    # the modular method's curve starts after its primitives' steps and stops where its shortest seed stops
+    assert sbd_line.get_xdata()[0] == 1000 + 3 and sbd_line.get_xdata()[-1] == 1000 + 24
+    assert flat_line.get_xdata()[0] == 3 and "1,000 primitive steps" in sbd_line.get_label()
+    write_monitor_run(tmp_path / "bare", 2, info_keywords=())
+    with pytest.raises(ValueError, match="is_success"):
+        success_curve(tmp_path / "bare")
