@@ -1,9 +1,12 @@
 """sb3-sbd: skill behavior diversification and skill composition on Stable-Baselines3."""
 
 from sb3_sbd.envs import register_envs
+from sb3_sbd.evaluation import evaluate_success
+from sb3_sbd.policies import MetaPolicy
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 from sb3_sbd.sac_sbd import SACSBD
 from sb3_sbd.shipped import load_primitive, shipped_primitives
+from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
 register_envs()
 
@@ -11,9 +14,13 @@ __version__ = "0.1.0"
 
 __all__ = [
     "SACSBD",
+    "FlatHybridAction",
     "FrozenPrimitive",
+    "HierarchicalSkillEnv",
+    "MetaPolicy",
     "__version__",
     "as_primitive",
+    "evaluate_success",
     "load_primitive",
     "register_envs",
     "shipped_primitives",

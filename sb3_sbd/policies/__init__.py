@@ -1,6 +1,7 @@
 """Policies of sb3-sbd."""
 
 from sb3_sbd.policies.discriminator import Discriminator
+from sb3_sbd.policies.meta_policy import HybridBox, HybridDistribution, MetaPolicy
 from sb3_sbd.policies.sac_policy import MlpPolicy, SACSBDPolicy
 
-__all__ = ["Discriminator", "MlpPolicy", "SACSBDPolicy"]
+__all__ = ["Discriminator", "HybridBox", "HybridDistribution", "MetaPolicy", "MlpPolicy", "SACSBDPolicy"]
