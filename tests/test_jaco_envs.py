@@ -261,3 +261,24 @@ def test_render(mode):
     assert frame.shape[:2] == (64, 96)
     assert np.ptp(frame) > 0
     env.close()
+
+
+@pytest.mark.parametrize("env_id", ["JacoPick-v0", "JacoPlaceCenter-v0", "JacoPush-v0"])
+def test_potential_terms_telescope(env_id):
+    """Distance-like terms are paid as the change of a potential: over an episode they sum to Phi(end) - Phi(start)."""
+    env = gym.make(env_id)
+    env.reset(seed=3)
+    core = env.unwrapped
+    start = core._potentials()
+    assert start, "the single-arm tasks have potential terms"
+    totals = dict.fromkeys(start, 0.0)
+    env.action_space.seed(3)
+    for _ in range(30):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        for key in totals:
+            totals[key] += info[key]
+        if terminated or truncated:
+            break
+    end = core._potentials()
+    for key, total in totals.items():
+        assert total == pytest.approx(end[key] - start[key], abs=1e-6), key

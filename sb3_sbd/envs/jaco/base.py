@@ -49,10 +49,12 @@ class JacoEnv(MujocoEnv, utils.EzPickle):
     Base of the Jaco tasks: two Kinova Jaco arms over a table (see :mod:`sb3_sbd.envs.jaco.scene`).
 
     A task gives its objects, its agents (which arm observes which object) and contact counters, and
-    implements :meth:`_reset_task` (the start state) and :meth:`_evaluate` (reward terms, failure,
-    success). An agent's observation has 44 entries (arm 18, hand 13, object 13) and its action 9; a
-    task's observation and action are its agents' concatenated, in the order of :attr:`agents`. Arms
-    that no agent drives get zero torque (gravity compensation holds them).
+    implements :meth:`_reset_task` (the start state), :meth:`_potentials` (the distance-like reward terms
+    Phi, paid as their change Phi(s') - Phi(s) each step, as the paper's reference implementation does)
+    and :meth:`_evaluate` (per-step terms such as hold and success bonuses, failure, success). An
+    agent's observation has 44 entries (arm 18, hand 13, object 13) and its action 9; a task's observation
+    and action are its agents' concatenated, in the order of :attr:`agents`. Arms that no agent drives
+    get zero torque (gravity compensation holds them).
 
     :param objects: object name -> nominal position
     :param agents: ``(arm, observed object site)`` per agent, right before left
@@ -173,6 +175,7 @@ class JacoEnv(MujocoEnv, utils.EzPickle):
         self._step_count = 0
         self.set_state(qpos, np.zeros(self.model.nv))
         self._reset_task()
+        self._last_potentials = self._potentials()
         return self._get_obs()
 
     def _get_obs(self) -> np.ndarray:
@@ -203,7 +206,13 @@ class JacoEnv(MujocoEnv, utils.EzPickle):
             obs = np.nan_to_num(self._get_obs())
             return obs, 0.0, False, True, {"is_success": False, "physics_unstable": True, "arm_contact": False}
         obs = self._get_obs()
-        terms, terminated, success = self._evaluate()
+        # Potential terms are paid as their change: the return of an episode that ends early (a failure
+        # terminates) is not raised by ending it, as it would be with per-step distance penalties.
+        potentials = self._potentials()
+        terms = {key: value - self._last_potentials[key] for key, value in potentials.items()}
+        self._last_potentials = potentials
+        events, terminated, success = self._evaluate()
+        terms.update(events)
         terms["reward_ctrl"] = -self._ctrl_cost_weight * squared_norm
         reward = sum(terms.values())
         info: dict[str, Any] = {
@@ -223,6 +232,10 @@ class JacoEnv(MujocoEnv, utils.EzPickle):
     def _reset_task(self) -> None:
         """Adjust the start state after the standard reset (e.g. put the block in the hand)."""
 
+    def _potentials(self) -> dict[str, float]:
+        """The potential reward terms Phi of the current state (no side effects); the reward pays their change."""
+        return {}
+
     def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
-        """Reward terms (without the control penalty), whether the episode failed, whether it succeeded."""
+        """Per-step reward terms (without the control penalty), whether the episode failed, whether it succeeded."""
         raise NotImplementedError

@@ -45,10 +45,11 @@ class JacoPickEnv(JacoEnv):
     | 41-43 | block angular velocity                        | rad/s |
 
     ## Rewards
-    ``500 (z - z0) - 100 d(gripper, block) - 1000 d_xy(block, block0) - 1000 |q - q0| + 10 t_hold
-    + 100 success - 1e-4 ||a||^2``, with ``t_hold`` the number of consecutive steps the block has been
-    above the pick height; ``info`` holds each term (``reward_height``, ``reward_reach``,
-    ``reward_xy_drift``, ``reward_rotation``, ``reward_hold``, ``reward_success``, ``reward_ctrl``).
+    The change per step of the potential ``500 (z - z0) - 100 d(gripper, block) - 1000 d_xy(block, block0)
+    - 1000 |q - q0|``, plus ``10 t_hold + 100 success - 1e-4 ||a||^2`` every step, with ``t_hold`` the
+    number of consecutive steps the block has been above the pick height; ``info`` holds each term
+    (``reward_height``, ``reward_reach``, ``reward_xy_drift``, ``reward_rotation``, ``reward_hold``,
+    ``reward_success``, ``reward_ctrl``).
 
     ## Start state
     The arm in the start posture (grip centre 0.1 m above the block, hand pointing down, fingers open)
@@ -91,20 +92,21 @@ class JacoPickEnv(JacoEnv):
         self._hold = 0
         self._lifted = False
 
-    def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
+    def _potentials(self) -> dict[str, float]:
         block = self._block_pos
-        z = float(block[2])
+        return {
+            "reward_height": 500.0 * (float(block[2]) - float(self._init_pos[2])),
+            "reward_reach": -100.0 * math.dist(self._grip, block),
+            "reward_xy_drift": -1000.0 * math.dist(block[:2], self._init_pos[:2]),
+            "reward_rotation": -1000.0 * quat_distance(self._block_quat, self._init_quat),
+        }
+
+    def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
+        z = float(self._block_pos[2])
         above = z > self._pick_height
         self._hold = self._hold + 1 if above else 0
         self._lifted = self._lifted or above
         success = self._hold >= self._hold_steps
         dropped = self._lifted and z < self._init_pos[2] + 0.01
-        terms = {
-            "reward_height": 500.0 * (z - float(self._init_pos[2])),
-            "reward_reach": -100.0 * math.dist(self._grip, block),
-            "reward_xy_drift": -1000.0 * math.dist(block[:2], self._init_pos[:2]),
-            "reward_rotation": -1000.0 * quat_distance(self._block_quat, self._init_quat),
-            "reward_hold": 10.0 * self._hold,
-            "reward_success": 100.0 * success,
-        }
-        return terms, dropped or scene.off_table(block), success
+        terms = {"reward_hold": 10.0 * self._hold, "reward_success": 100.0 * success}
+        return terms, dropped or scene.off_table(self._block_pos), success

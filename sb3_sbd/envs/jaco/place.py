@@ -67,7 +67,8 @@ class _JacoPlaceEnv(JacoEnv):
     (:class:`~sb3_sbd.envs.jaco.pick.JacoPickEnv`): observation 44, action 9.
 
     ## Rewards
-    ``-500 d_xy(block, goal) - 500 |z - z_goal| + 500 success - 1e-4 ||a||^2`` (``reward_distance``,
+    The change per step of ``-500 d_xy(block, goal) - 500 |z - z_goal|``, plus ``500 success - 1e-4 ||a||^2``
+    every step (``reward_distance``,
     ``reward_height``, ``reward_success``, ``reward_ctrl`` in ``info``), with ``z_goal`` the block's
     resting height on the table.
 
@@ -162,17 +163,20 @@ class _JacoPlaceEnv(JacoEnv):
     def _held(self) -> bool:
         return sum(self.contacts(f"finger_{i}") > 0 for i in (1, 2, 3)) >= 2
 
+    def _potentials(self) -> dict[str, float]:
+        block = self._block_pos
+        return {
+            "reward_distance": -500.0 * math.dist(block[:2], self.goal[:2]),
+            "reward_height": -500.0 * abs(float(block[2]) - self.goal[2]),
+        }
+
     def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
         block = self._block_pos
-        dist_xy = math.dist(block[:2], self.goal[:2])
-        dz = abs(float(block[2]) - self.goal[2])
-        held = self._held()
-        on_table = dz < 0.005
-        success = dist_xy < self._goal_tolerance and on_table and held
+        on_table = abs(float(block[2]) - self.goal[2]) < 0.005
+        success = math.dist(block[:2], self.goal[:2]) < self._goal_tolerance and on_table and self._held()
         touched = any(self.contacts(f"finger_{i}") for i in (1, 2, 3))
         fell = not touched and not on_table
-        terms = {"reward_distance": -500.0 * dist_xy, "reward_height": -500.0 * dz, "reward_success": 500.0 * success}
-        return terms, fell or scene.off_table(block), success
+        return {"reward_success": 500.0 * success}, fell or scene.off_table(block), success
 
 
 class JacoPlaceCenterEnv(_JacoPlaceEnv):

@@ -30,10 +30,11 @@ class JacoPushEnv(JacoEnv):
     container (its centre) as the object.
 
     ## Rewards
-    ``-100 d(gripper, container) - 500 d(container, destination) - 30 |q - q0| + 10 t_hold + 1000 success
-    - 1e-4 ||a||^2`` (``reward_reach``, ``reward_distance``, ``reward_rotation``, ``reward_hold``,
-    ``reward_success``, ``reward_ctrl``), with distances to the destination in xy and ``t_hold`` the
-    number of consecutive steps the container has been within the tolerance.
+    The change per step of ``-100 d(gripper, container) - 500 d(container, destination) - 30 |q - q0|``,
+    plus ``10 t_hold + 1000 success - 1e-4 ||a||^2`` every step (``reward_reach``, ``reward_distance``,
+    ``reward_rotation``, ``reward_hold``, ``reward_success``, ``reward_ctrl``), with distances to the
+    destination in xy and ``t_hold`` the number of consecutive steps the container has been within the
+    tolerance.
 
     ## Episode end
     Success: the container within 0.02 m (xy) of the destination for 10 consecutive steps. Terminated:
@@ -68,16 +69,17 @@ class JacoPushEnv(JacoEnv):
         self._init_quat = self._quat.copy()
         self._hold = 0
 
+    def _potentials(self) -> dict[str, float]:
+        pos = self._pos
+        return {
+            "reward_reach": -100.0 * math.dist(self._grip, pos),
+            "reward_distance": -500.0 * math.dist(pos[:2], self.destination[:2]),
+            "reward_rotation": -30.0 * quat_distance(self._quat, self._init_quat),
+        }
+
     def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
         pos = self._pos
-        dist = math.dist(pos[:2], self.destination[:2])
-        self._hold = self._hold + 1 if dist < self._tolerance else 0
+        self._hold = self._hold + 1 if math.dist(pos[:2], self.destination[:2]) < self._tolerance else 0
         success = self._hold >= self._hold_steps
-        terms = {
-            "reward_reach": -100.0 * math.dist(self._grip, pos),
-            "reward_distance": -500.0 * dist,
-            "reward_rotation": -30.0 * quat_distance(self._quat, self._init_quat),
-            "reward_hold": 10.0 * self._hold,
-            "reward_success": 1000.0 * success,
-        }
+        terms = {"reward_hold": 10.0 * self._hold, "reward_success": 1000.0 * success}
         return terms, scene.off_table(pos) or not upright(self._quat), success
