@@ -230,7 +230,10 @@ def _activation_name(activation_fn: type[nn.Module]) -> str:
 
 
 def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> FrozenPrimitive:
-    """A ``FrozenPrimitive`` from a path (SACSBD zip or ``.npz``), a SACSBD model, or a frozen primitive."""
+    """
+    A ``FrozenPrimitive`` from a path (SACSBD zip or ``.npz``), the name of a shipped primitive (e.g.
+    ``"jaco/pick-right"``, see :func:`sb3_sbd.shipped_primitives`), a SACSBD model, or a frozen primitive.
+    """
     from sb3_sbd.sac_sbd import SACSBD
 
     if isinstance(primitive, FrozenPrimitive):
@@ -238,6 +241,10 @@ def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> Fr
     if isinstance(primitive, SACSBD):
         return FrozenPrimitive.from_model(primitive)
     if isinstance(primitive, (str, pathlib.Path)):
+        from sb3_sbd.shipped import load_primitive, shipped_primitives
+
+        if not pathlib.Path(primitive).exists() and str(primitive) in shipped_primitives():
+            return load_primitive(str(primitive))
         return FrozenPrimitive.load(primitive)
     raise TypeError(
         f"Cannot make a primitive from {type(primitive).__name__}: give a path, a SACSBD model or a FrozenPrimitive"
