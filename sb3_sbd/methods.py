@@ -1,0 +1,273 @@
+"""
+The six methods of Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior Diversification",
+ICLR 2020, on its three composite tasks, run through RL Zoo: one hyperparameter file per method, one entry per task.
+
+Each run is ``rl_zoo3 train --algo <algo> --env <task> -conf hyperparams/<file> -f <logs>/<method> --seed <seed>``,
+so runs land where RL Zoo puts them: ``<logs>/<method>/<algo>/<task>_<n>/``. This module only checks the names,
+checks that a modular method's primitives exist (and says how to make them), and chooses the evaluation schedule
+that ``python -m sb3_sbd.table`` reads (the last evaluation is the final policy's)::
+
+    python -m sb3_sbd.methods list
+    python -m sb3_sbd.methods train rl-sbd AntPush-v0 --seeds 0 1 2
+    python -m sb3_sbd.methods train all all -n 20000 --eval-episodes 10     # a quick pass over everything
+    python -m sb3_sbd.methods primitives modular-sbd JacoPickPushPlace-v0  # trains the primitives it needs
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import shlex
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import yaml
+
+from sb3_sbd.zoo import hyperparams_dir, register_algos
+
+#: The paper's composite tasks, in the order of its Table 1.
+TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
+
+
+@dataclass(frozen=True)
+class Method:
+    """
+    One of the paper's methods, as RL Zoo runs it.
+
+    :param label: the name in the paper's Table 1
+    :param algo: RL Zoo's ``--algo``
+    :param config: the hyperparameter file in ``hyperparams/``
+    """
+
+    label: str
+    algo: str
+    config: str
+
+    @property
+    def config_path(self) -> pathlib.Path:
+        return hyperparams_dir() / self.config
+
+
+#: The paper's methods by the name the runner takes (also the folder of their runs), in Table 1's order.
+METHODS = {
+    "rl": Method("RL", "sac", "sac_rl.yml"),
+    "marl": Method("MARL", "sac", "sac_marl.yml"),
+    "rl-sbd": Method("RL-SBD", "joint_sbd", "joint_sbd.yml"),
+    "marl-sbd": Method("MARL-SBD", "joint_sbd", "joint_sbd_marl.yml"),
+    "modular": Method("Modular", "ppo", "ppo_modular.yml"),
+    "modular-sbd": Method("Modular-SBD", "ppo", "ppo.yml"),
+}
+
+
+@dataclass(frozen=True)
+class PrimitiveRecipe:
+    """
+    How a primitive the modular methods' yml files name is trained: ``logs/primitives/<name>[-div0]/`` holds the
+    RL Zoo run of ``sac_sbd`` on ``env_id`` (``-div0``: with ``diversity_coef`` 0, for the Modular baseline).
+
+    :param env_id: the primitive's env
+    :param env_kwargs: its env arguments, in ``rl_zoo3 --env-kwargs`` syntax
+    """
+
+    env_id: str
+    env_kwargs: str = ""
+
+    def command(self, folder: str, modular: bool) -> str:
+        kwargs = f" --env-kwargs {self.env_kwargs}" if self.env_kwargs else ""
+        diversity = " --hyperparams diversity_coef:0.0" if modular else ""
+        return f"rl_zoo3 train --algo sac_sbd --env {self.env_id}{kwargs}{diversity} -f {folder} --seed 0"
+
+
+#: The primitives of hyperparams/ppo.yml and ppo_modular.yml, by folder name under ``logs/primitives/``.
+PRIMITIVES = {
+    "jaco-pick-right": PrimitiveRecipe("JacoPick-v0", "arm:\"'right'\""),
+    "jaco-place-center-right": PrimitiveRecipe("JacoPlaceCenter-v0"),
+    "jaco-place-towards-arm-right": PrimitiveRecipe("JacoPlaceTowardsArm-v0"),
+    "jaco-push-left": PrimitiveRecipe("JacoPush-v0", "arm:\"'left'\""),
+    **{f"ant-{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0") for d in ("up", "down", "left", "right")},
+}
+
+
+def get_method(name: str) -> Method:
+    """The method of that runner name; an unknown name raises ``ValueError`` listing the valid ones."""
+    if name not in METHODS:
+        raise ValueError(f"Unknown method {name!r}; valid methods: {', '.join(METHODS)}")
+    return METHODS[name]
+
+
+def check_task(task: str) -> str:
+    """The task id itself; an unknown one raises ``ValueError`` listing the valid ones."""
+    if task not in TASKS:
+        raise ValueError(f"Unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
+    return task
+
+
+def expand(names: Iterable[str], valid: Sequence[str]) -> list[str]:
+    """Names with ``all`` replaced by every valid one."""
+    out: list[str] = []
+    for name in names:
+        out += list(valid) if name == "all" else [name]
+    return out
+
+
+def hyperparams(method: str, task: str) -> dict[str, Any]:
+    """The yml entry of a method on a task."""
+    entry = yaml.safe_load(get_method(method).config_path.read_text())[check_task(task)]
+    return dict(entry)
+
+
+def primitive_paths(entry: dict[str, Any]) -> list[str]:
+    """The primitive paths a yml entry's ``HierarchicalSkillEnv`` wrapper is given (none for non-modular methods)."""
+    wrappers = entry.get("env_wrapper") or []
+    paths: list[str] = []
+    for wrapper in wrappers if isinstance(wrappers, list) else [wrappers]:
+        if isinstance(wrapper, dict):
+            (name, kwargs), *_ = wrapper.items()
+            if name.endswith("HierarchicalSkillEnv"):
+                paths += [path for skills in kwargs["primitives"].values() for path in skills]
+    return list(dict.fromkeys(paths))
+
+
+def primitive_command(path: str | pathlib.Path) -> str | None:
+    """
+    The command that trains the primitive a yml file expects at ``path`` (``logs/primitives/<name>/...``, the
+    layout of :data:`PRIMITIVES`), or None for a path outside that layout.
+    """
+    parts = pathlib.Path(path).parts
+    if "primitives" not in parts[:-1]:
+        return None
+    i = parts.index("primitives") + 1
+    recipe = PRIMITIVES.get(parts[i].removesuffix("-div0"))
+    if recipe is None:
+        return None
+    return recipe.command(str(pathlib.Path(*parts[: i + 1])), modular=parts[i].endswith("-div0"))
+
+
+def missing_primitives(method: str, task: str) -> list[str]:
+    """The primitives a method needs on a task that are not on disk (relative paths: from the working directory)."""
+    return [path for path in primitive_paths(hyperparams(method, task)) if not pathlib.Path(path).is_file()]
+
+
+def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -> str:
+    commands = {path: primitive_command(path) for path in missing}
+    known = list(dict.fromkeys(command for command in commands.values() if command))
+    lines = [f"{get_method(method).label} on {task} needs primitives that do not exist: {', '.join(missing)}."]
+    if known:
+        lines.append(f"Make them with `python -m sb3_sbd.methods primitives {method} {task}`, which runs:")
+        lines += [f"  {command}" for command in known]
+    lines += [f"  {path}: train a SACSBD primitive for this agent and save it there" for path, c in commands.items() if not c]
+    return "\n".join(lines)
+
+
+def zoo_train(argv: Sequence[str]) -> None:
+    """Run ``rl_zoo3 train`` with these arguments, in this process (so sb3-sbd's algorithms are registered)."""
+    import rl_zoo3.train
+    import rl_zoo3.utils
+
+    from sb3_sbd.joint import JointSBD
+
+    register_algos()
+    rl_zoo3.utils.ALGOS.setdefault("joint_sbd", JointSBD)  # until sb3_sbd.zoo.ZOO_ALGOS lists it
+    saved = sys.argv
+    sys.argv = ["rl_zoo3 train", *argv]
+    try:
+        rl_zoo3.train.train()
+    finally:
+        sys.argv = saved
+
+
+def train_argv(
+    method: str,
+    task: str,
+    seed: int,
+    log_folder: str | pathlib.Path,
+    n_timesteps: int | None = None,
+    eval_episodes: int = 100,
+    n_evals: int = 10,
+) -> list[str]:
+    """
+    The ``rl_zoo3 train`` arguments of one run: ``n_evals`` evaluations of ``eval_episodes`` deterministic episodes,
+    evenly spaced, the last at the end of training.
+
+    :param method: runner name of the method
+    :param task: composite task id
+    :param seed: the run's seed
+    :param log_folder: root of the runs (the method's runs go to ``<log_folder>/<method>``)
+    :param n_timesteps: training steps (default: the yml's budget; meta steps for the modular methods)
+    :param eval_episodes: episodes of each evaluation (the paper: 100)
+    :param n_evals: evaluations per run
+    """
+    spec = get_method(method)
+    steps = int(n_timesteps or hyperparams(method, task)["n_timesteps"])
+    argv = ["--algo", spec.algo, "--env", check_task(task), "-conf", str(spec.config_path)]
+    argv += ["-f", str(pathlib.Path(log_folder) / method), "--seed", str(seed)]
+    argv += ["--eval-episodes", str(eval_episodes), "--eval-freq", str(max(1, steps // max(1, n_evals)))]
+    return [*argv, "-n", str(steps)] if n_timesteps else argv
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m sb3_sbd.methods", description=__doc__.split("\n\n")[0].strip())
+    commands = parser.add_subparsers(dest="command", required=True)
+    commands.add_parser("list", help="the methods, their RL Zoo algorithm and config, and the tasks")
+    for name, help_ in (
+        ("train", "train methods on tasks through RL Zoo (extra arguments go to rl_zoo3 train)"),
+        ("primitives", "train the missing primitives a modular method needs on a task"),
+    ):
+        sub = commands.add_parser(name, help=help_)
+        sub.add_argument("method", help=f"one of {', '.join(METHODS)}, or all")
+        sub.add_argument("task", help=f"one of {', '.join(TASKS)}, or all")
+        sub.add_argument("-n", "--n-timesteps", type=int, default=None, help="training steps (default: the yml's budget)")
+    train = commands.choices["train"]
+    train.add_argument("--seeds", type=int, nargs="+", default=[0], help="one run per seed")
+    train.add_argument("-f", "--log-folder", default="logs", help="root of the runs: <log-folder>/<method>/<algo>/<task>_<n>")
+    train.add_argument("--eval-episodes", type=int, default=100, help="deterministic episodes per evaluation")
+    train.add_argument("--n-evals", type=int, default=10, help="evaluations per run, the last at the end of training")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args, zoo_args = build_parser().parse_known_args(argv)
+    if args.command == "list":
+        for name, spec in METHODS.items():
+            print(f"{name:12s} {spec.label:12s} --algo {spec.algo:10s} -conf {spec.config_path}")
+        print("tasks:", ", ".join(TASKS))
+        return 0
+    try:
+        methods = expand([args.method], list(METHODS))
+        tasks = [check_task(t) for t in expand([args.task], TASKS)]
+        for method in methods:
+            get_method(method)
+    except ValueError as e:
+        print(e, file=sys.stderr)
+        return 2
+    if args.command == "primitives":
+        for method in methods:
+            for task in tasks:
+                for path in missing_primitives(method, task):
+                    command = primitive_command(path)
+                    if command is None:
+                        print(f"{path} is not a path of sb3_sbd.methods.PRIMITIVES: train it yourself", file=sys.stderr)
+                        return 2
+                    steps = ["-n", str(args.n_timesteps)] if args.n_timesteps else []
+                    print(command + "".join(f" {arg}" for arg in [*steps, *zoo_args]))
+                    zoo_train([*shlex.split(command)[2:], *steps, *zoo_args])
+        return 0
+    missing = {(m, t): missing_primitives(m, t) for m in methods for t in tasks}
+    if any(missing.values()):
+        print(
+            "\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items() if paths), file=sys.stderr
+        )
+        return 2
+    for method in methods:
+        for task in tasks:
+            for seed in args.seeds:
+                run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
+                print("rl_zoo3 train " + shlex.join([*run, *zoo_args]))
+                zoo_train([*run, *zoo_args])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,179 @@
+"""
+Collect finished runs of ``python -m sb3_sbd.methods train`` into the paper's Table 1 and its learning curves.
+
+Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior Diversification", ICLR 2020, Table 1:
+success rate of each method on each composite task, mean +- the Bernoulli std sqrt(p (1 - p)) of the pooled
+evaluation episodes. A run's result is its last evaluation (``evaluations.npz`` of RL Zoo's ``EvalCallback``, which
+the runner schedules at the end of training)::
+
+    python -m sb3_sbd.table logs/ --out docs/results.md
+
+writes the Markdown table (plus the seeds and episodes behind every cell) and one learning-curve PNG per task next
+to it (``docs/results_<task>.png``: training success rate against env steps, the modular methods shifted right by
+their primitives' training steps, as the paper's Figure 5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import re
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from sb3_sbd.evaluation import SeedSummary, SuccessRate, format_table, plot_success_curves, primitive_training_steps
+from sb3_sbd.methods import METHODS, TASKS, primitive_paths
+
+_RUN = re.compile(r"^(?P<task>.+)_(?P<id>\d+)(_[0-9a-f-]{36})?$")
+
+
+@dataclass
+class Runs:
+    """
+    Finished runs found under a log folder.
+
+    :param results: ``{method: {task: [(run folder, last evaluation), ...]}}``, methods and tasks in Table 1's order
+    :param skipped: runs left out, with the reason
+    """
+
+    results: dict[str, dict[str, list[tuple[pathlib.Path, SuccessRate]]]] = field(default_factory=dict)
+    skipped: list[str] = field(default_factory=list)
+
+
+def last_evaluation(run: pathlib.Path) -> SuccessRate:
+    """
+    The last evaluation of an RL Zoo run, from its ``evaluations.npz``.
+
+    :raises ValueError: when the run has no evaluation or its env did not report ``is_success``
+    """
+    path = run / "evaluations.npz"
+    if not path.is_file():
+        raise ValueError("no evaluations.npz (train it with an evaluation at its end: python -m sb3_sbd.methods train)")
+    with np.load(path) as data:
+        if "successes" not in data or len(data["successes"]) == 0:
+            raise ValueError("its evaluations recorded no is_success")
+        return SuccessRate(data["successes"][-1].astype(bool), data["results"][-1], data["ep_lengths"][-1])
+
+
+def collect_runs(log_folder: str | pathlib.Path) -> Runs:
+    """
+    Find the runs laid out as ``<log_folder>/<method>/<algo>/<task>_<n>/`` (the runner's layout).
+
+    :param log_folder: the root given to ``python -m sb3_sbd.methods train -f``
+    """
+    root = pathlib.Path(log_folder)
+    if not root.is_dir():
+        raise FileNotFoundError(f"No log folder {root}")
+    runs = Runs()
+    for method, spec in METHODS.items():
+        algo_dir = root / method / spec.algo
+        found = sorted(algo_dir.iterdir()) if algo_dir.is_dir() else []
+        row: dict[str, list[tuple[pathlib.Path, SuccessRate]]] = {}
+        for run in found:
+            match = _RUN.match(run.name)
+            if not run.is_dir() or match is None or match["task"] not in TASKS:
+                runs.skipped.append(f"{run}: not a run of one of the tasks {', '.join(TASKS)}")
+                continue
+            try:
+                row.setdefault(match["task"], []).append((run, last_evaluation(run)))
+            except ValueError as e:
+                runs.skipped.append(f"{run}: {e}")
+        if row:
+            runs.results[method] = {task: row[task] for task in TASKS if task in row}
+    return runs
+
+
+def charged_steps(run: pathlib.Path, task: str) -> int:
+    """The primitives' training steps of a modular run, from the primitives its saved config names (0 otherwise)."""
+    config = run / task / "config.yml"
+    if not config.is_file():
+        return 0
+    # RL Zoo writes the config as an OrderedDict; it reads it back with the same loader (rl_zoo3.utils).
+    entry = dict(yaml.load(config.read_text(), Loader=yaml.UnsafeLoader))
+    paths = primitive_paths(entry)
+    return primitive_training_steps(paths) if paths else 0
+
+
+def results_table(runs: Runs) -> str:
+    """Table 1 as Markdown, then the seeds, episodes and across-seed spread behind every cell."""
+    summaries = {
+        METHODS[m].label: {task: SeedSummary(tuple(r for _, r in cell)) for task, cell in row.items()}
+        for m, row in runs.results.items()
+    }
+    tasks = [task for task in TASKS if any(task in row for row in summaries.values())]
+    lines = [
+        "Success rate of the final policies: mean +- std of the pooled deterministic evaluation episodes of all seeds "
+        "(std: sqrt(p (1 - p)), as the paper's Table 1).",
+        "",
+        format_table(summaries),
+        "",
+        "Seeds and episodes per cell; mean +- std of the seeds' success rates:",
+        "",
+        "| method | " + " | ".join(tasks) + " |",
+        "| --- |" + " --- |" * len(tasks),
+    ]
+    for label, row in summaries.items():
+        cells = [
+            f"seeds {len(s.per_seed)}, episodes {s.pooled.n_episodes}: {s.mean:.3f} +- {s.std:.3f}"
+            if (s := row.get(t))
+            else ""
+            for t in tasks
+        ]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def plot_curves(runs: Runs, out_dir: pathlib.Path, stem: str, window: int = 100) -> list[pathlib.Path]:
+    """One learning-curve PNG per task with runs; the modular methods are charged their primitives' steps."""
+    written = []
+    for task in TASKS:
+        per_method = {METHODS[m].label: [run for run, _ in row[task]] for m, row in runs.results.items() if task in row}
+        if not per_method:
+            continue
+        charged = {METHODS[m].label: charged_steps(row[task][0][0], task) for m, row in runs.results.items() if task in row}
+        path = out_dir / f"{stem}_{task}.png"
+        plot_success_curves(per_method, path, primitive_steps=charged, window=window, title=task)
+        written.append(path)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sb3_sbd.table", description=__doc__.split("\n\n")[0].strip())
+    parser.add_argument("log_folder", help="root of the runs (the -f of python -m sb3_sbd.methods train)")
+    parser.add_argument("--out", default="docs/results.md", help="the Markdown file to write")
+    parser.add_argument("--window", type=int, default=100, help="episodes of the learning curves' moving average")
+    args = parser.parse_args(argv)
+    try:
+        runs = collect_runs(args.log_folder)
+    except FileNotFoundError as e:
+        print(e, file=sys.stderr)
+        return 2
+    for reason in runs.skipped:
+        print(f"skipped {reason}", file=sys.stderr)
+    if not runs.results:
+        print(f"No finished runs under {args.log_folder}", file=sys.stderr)
+        return 1
+    out = pathlib.Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    pngs = plot_curves(runs, out.parent, out.stem, args.window)
+    text = "\n".join(
+        [
+            f"# Results: {args.log_folder}",
+            "",
+            results_table(runs),
+            "",
+            *(f"![learning curves]({png.name})" for png in pngs),
+            "",
+        ]
+    )
+    out.write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

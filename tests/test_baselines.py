@@ -1,0 +1,298 @@
+"""The non-modular baselines (MARL policy, joint two-level RL-SBD / MARL-SBD) and the runner of all six methods."""
+
+from __future__ import annotations
+
+import pathlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import PPO, SAC
+from toy_envs import TwoPointReach
+
+from sb3_sbd import SACSBD, methods
+from sb3_sbd.joint import JointSBD
+from sb3_sbd.methods import METHODS, TASKS, hyperparams, main, primitive_paths
+from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
+from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH
+
+TOY = "TwoPointReach-v0"
+LAYOUT = [{"name": a.name, "obs_indices": a.obs_indices, "action_indices": a.action_indices} for a in TwoPointReach().agents]
+
+
+def other_indices(own: np.ndarray, size: int) -> np.ndarray:
+    return np.setdiff1d(np.arange(size), own)
+
+
+def actions_of(policy, obs: np.ndarray) -> np.ndarray:
+    with th.no_grad():
+        return policy.actor(th.as_tensor(obs), deterministic=True).numpy()
+
+
+# ---------------------------------------------------------------------------------------------------------- MARL
+
+
+@pytest.fixture(scope="module")
+def marl() -> SAC:
+    return SAC(MARLPolicy, TOY, policy_kwargs={"agents": TOY}, learning_starts=50, gradient_steps=2, seed=0)
+
+
+def test_marl_actor_sees_only_its_agent(marl: SAC) -> None:
+    rng = np.random.default_rng(0)
+    obs = rng.uniform(-1, 1, (16, 8)).astype(np.float32)
+    base = actions_of(marl.policy, obs)
+    for agent in marl.policy.agents:
+        perturbed = obs.copy()
+        perturbed[:, other_indices(agent.obs_indices, 8)] += rng.normal(0, 1, (16, 4)).astype(np.float32)
+        moved = actions_of(marl.policy, perturbed)
+        np.testing.assert_array_equal(moved[:, agent.action_indices], base[:, agent.action_indices])
+        own = obs.copy()
+        own[:, agent.obs_indices] += 0.5
+        assert not np.allclose(actions_of(marl.policy, own)[:, agent.action_indices], base[:, agent.action_indices])
+
+
+def test_marl_critic_sees_joint_observation_and_action(marl: SAC) -> None:
+    obs = th.rand(32, 8, requires_grad=True)
+    action = th.rand(32, 4, requires_grad=True)
+    q1, q2 = marl.policy.critic(obs, action)
+    (q1.sum() + q2.sum()).backward()
+    assert (obs.grad.abs().sum(dim=0) > 0).all() and (action.grad.abs().sum(dim=0) > 0).all()
+
+
+def test_marl_joint_entropy_and_networks(marl: SAC) -> None:
+    assert marl.target_entropy == -4.0 and marl.log_ent_coef.numel() == 1
+    obs = th.rand(5, 8)
+    th.manual_seed(0)
+    actions, log_prob = marl.policy.actor.action_log_prob(obs)
+    assert actions.shape == (5, 4) and log_prob.shape == (5,)
+    th.manual_seed(0)  # the same draws, agent by agent
+    per_agent = [actor.action_log_prob(obs) for actor in marl.policy.actor.actors]
+    assert th.allclose(log_prob, per_agent[0][1] + per_agent[1][1])
+    for (agent_actions, _), agent in zip(per_agent, marl.policy.agents, strict=True):
+        assert th.allclose(actions[:, agent.action_indices.tolist()], agent_actions)
+    linear = [m.out_features for m in marl.policy.actor.actors[0].latent_pi if isinstance(m, th.nn.Linear)]
+    assert linear == DEFAULT_NET_ARCH["pi"]
+    assert [m.out_features for m in marl.policy.critic.qf0 if isinstance(m, th.nn.Linear)] == [128, 128, 1]
+
+
+def test_marl_layout_from_dicts_learns_and_reloads(tmp_path: pathlib.Path) -> None:
+    model = SAC(MARLPolicy, TOY, policy_kwargs={"agents": LAYOUT}, learning_starts=40, gradient_steps=2, seed=1)
+    model.learn(80)
+    obs = np.random.default_rng(1).uniform(-1, 1, (4, 8)).astype(np.float32)
+    model.save(tmp_path / "marl.zip")
+    loaded = SAC.load(tmp_path / "marl.zip")
+    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+
+
+def test_marl_bad_layouts() -> None:
+    with pytest.raises(ValueError, match="needs the agent layout"):
+        SAC(MARLPolicy, TOY)
+    with pytest.raises(ValueError, match="every action entry must belong to one agent"):
+        SAC(MARLPolicy, TOY, policy_kwargs={"agents": LAYOUT[:1]})
+    with pytest.raises(ValueError, match="does not support gSDE"):
+        SAC(MARLPolicy, TOY, use_sde=True, policy_kwargs={"agents": TOY})
+
+
+def test_marl_sbd_actor_reads_own_z_and_discriminators_are_per_agent() -> None:
+    model = SACSBD(MARLSBDPolicy, TOY, latent_dim=4, policy_kwargs={"agents": TOY}, seed=0)
+    policy = model.policy
+    rng = np.random.default_rng(2)
+    obs = rng.uniform(-1, 1, (8, 12)).astype(np.float32)
+    base = actions_of(policy, obs)
+    for i, agent in enumerate(policy.agents):
+        other_z = 8 + 2 * (1 - i) + np.arange(2)
+        perturbed = obs.copy()
+        perturbed[:, other_z] += 1.0
+        np.testing.assert_array_equal(actions_of(policy, perturbed)[:, agent.action_indices], base[:, agent.action_indices])
+        own_z = obs.copy()
+        own_z[:, 8 + 2 * i : 10 + 2 * i] += 1.0
+        assert not np.allclose(actions_of(policy, own_z)[:, agent.action_indices], base[:, agent.action_indices])
+    states, z = th.as_tensor(obs[:, :8]), th.as_tensor(obs[:, 8:])
+    disc = model.discriminator
+    expected = sum(
+        d.log_prob(states[:, a.obs_indices], z[:, 2 * i : 2 * i + 2])
+        for i, (d, a) in enumerate(zip(disc.discriminators, policy.agents, strict=True))
+    )
+    assert th.allclose(disc.log_prob(states, z), expected)
+    with pytest.raises(ValueError, match="must be n_agents"):
+        SACSBD(MARLSBDPolicy, TOY, latent_dim=5, policy_kwargs={"agents": TOY})
+
+
+# ---------------------------------------------------------------------------------------------------------- joint
+
+
+class RewardRecorder(gym.Wrapper):
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.rewards: list[float] = []
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.rewards.append(float(reward))
+        return obs, reward, terminated, truncated, info
+
+
+def joint(policy: str = "MlpPolicy", latent_dim: int = 2, env=None, **kwargs) -> JointSBD:
+    policy_kwargs = {"agents": TOY} if policy == "MARLSBDPolicy" else None
+    defaults = {
+        "learning_starts": 30,
+        "train_freq": (1, "episode"),
+        "gradient_steps": 2,
+        "batch_size": 32,
+        "meta_kwargs": {"n_steps": 7, "batch_size": 7},
+    }
+    return JointSBD(policy, env or TOY, latent_dim=latent_dim, policy_kwargs=policy_kwargs, seed=0, **{**defaults, **kwargs})
+
+
+@pytest.mark.parametrize(("policy", "latent_dim"), [("MlpPolicy", 2), ("MARLSBDPolicy", 4)])
+def test_joint_low_level_receives_meta_z(policy: str, latent_dim: int) -> None:
+    model = joint(policy, latent_dim, skill_interval=3, meta_kwargs={"n_steps": 100, "batch_size": 50}, learning_starts=200)
+    model.learn(40)
+    z = model.replay_buffer.observations[:40, 0, -latent_dim:]
+    meta_actions = model.meta.rollout_buffer.actions[: model.meta.num_timesteps, 0]
+    chosen = np.clip(meta_actions, -3, 3)
+    # Episodes of 20 steps: meta steps of 3, 3, 3, 3, 3, 3, 2 env steps, then a new episode.
+    lengths = [3, 3, 3, 3, 3, 3, 2] * 2
+    np.testing.assert_allclose(z, np.repeat(chosen, lengths, axis=0), rtol=1e-6)
+    assert isinstance(model.meta, PPO) and model.meta.action_space.shape == (latent_dim,)
+
+
+def test_joint_meta_reward_is_interval_sum_and_both_levels_train_every_episode() -> None:
+    env = RewardRecorder(TwoPointReach(max_steps=30, terminate_at=20))
+    model = joint(env=env, skill_interval=4, meta_kwargs={"n_steps": 5, "batch_size": 5, "n_epochs": 3}, diversity_coef=0.0)
+    rollouts, train = [], model.meta.train
+
+    def spy() -> None:
+        rollouts.append(model.meta.rollout_buffer.rewards[:, 0].copy())
+        train()
+
+    model.meta.train = spy
+    model.learn(60)
+    assert model.meta.num_timesteps == 15 and model.meta._n_updates == 3 * 3  # one PPO update per episode
+    assert model._n_updates == 2 * 2  # SAC: after every episode from learning_starts on (episodes 2 and 3)
+    # Each rollout is one episode: 5 meta steps of 4 env steps each, terminated (no bootstrap).
+    expected = np.asarray(env.rewards).reshape(3, 5, 4).sum(axis=2)
+    np.testing.assert_allclose(np.stack(rollouts), expected, rtol=1e-5)
+
+
+def test_joint_predict_uses_meta_mean_and_keeps_z_for_t_low(tmp_path: pathlib.Path) -> None:
+    model = joint(skill_interval=3)
+    model.learn(50)
+    obs = np.random.default_rng(3).uniform(-1, 1, 8).astype(np.float32)
+    action, state = model.predict(obs, deterministic=True)
+    z, _ = model.meta.predict(obs, deterministic=True)
+    np.testing.assert_allclose(state, [*z, 1.0], rtol=1e-6)
+    np.testing.assert_allclose(action, model.policy.predict(np.concatenate([obs, z]), deterministic=True)[0], rtol=1e-6)
+    other = -obs
+    _, kept = model.predict(other, state=state, deterministic=True)
+    _, kept = model.predict(other, state=kept, deterministic=True)
+    _, renewed = model.predict(other, state=kept, deterministic=True)
+    np.testing.assert_allclose(kept, [*z, 3.0], rtol=1e-6)
+    np.testing.assert_allclose(renewed, [*model.meta.predict(other, deterministic=True)[0], 1.0], rtol=1e-6)
+    model.save(tmp_path / "joint.zip")
+    loaded = JointSBD.load(tmp_path / "joint.zip")
+    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], action, rtol=1e-6)
+
+
+def test_joint_refuses_several_envs() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+
+    with pytest.raises(ValueError, match="one env"):
+        joint(env=make_vec_env(TOY, n_envs=2))
+
+
+# ---------------------------------------------------------------------------------------------------------- runner
+
+DEFAULT_RUNS = {  # one fast end-to-end run per method in the default suite; every task appears twice
+    "rl": "JacoPickPushPlace-v0",
+    "marl": "JacoBarMoving-v0",
+    "rl-sbd": "AntPush-v0",
+    "marl-sbd": "JacoPickPushPlace-v0",
+    "modular": "AntPush-v0",
+    "modular-sbd": "JacoBarMoving-v0",
+}
+SMALL = {  # a few hundred steps, a little learning
+    "sac": ["--hyperparams", "learning_starts:100", "gradient_steps:5", "batch_size:64"],
+    "joint_sbd": ["--hyperparams", "learning_starts:100", "gradient_steps:5", "batch_size:64"],
+    "ppo": ["--hyperparams", "n_steps:64", "batch_size:32", "n_epochs:2"],
+}
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory) -> pathlib.Path:
+    """A working directory holding untrained primitives at the paths the modular methods' yml files name."""
+    folder = tmp_path_factory.mktemp("runs")
+    for method in ("modular", "modular-sbd"):
+        for task in TASKS:
+            for path in primitive_paths(hyperparams(method, task)):
+                target = folder / path
+                if not target.exists():
+                    env_id = target.stem
+                    kwargs = {"arm": "left"} if "left" in path and env_id in ("JacoPick-v0", "JacoPush-v0") else {}
+                    diversity = 0.0 if "-div0" in path else 0.1
+                    SACSBD("MlpPolicy", gym.make(env_id, **kwargs), diversity_coef=diversity).save(target)
+    return folder
+
+
+def run_method(method: str, task: str, workdir: pathlib.Path, monkeypatch) -> pathlib.Path:
+    monkeypatch.chdir(workdir)
+    steps = "128" if method.startswith("modular") else "300"
+    argv = ["train", method, task, "-n", steps, "--eval-episodes", "1", "--n-evals", "1", "-f", "logs", "--verbose", "0"]
+    assert main([*argv, *SMALL[METHODS[method].algo]]) == 0
+    return workdir / "logs" / method / METHODS[method].algo / f"{task}_1"
+
+
+def check_run(method: str, task: str, run: pathlib.Path) -> None:
+    assert (run / "evaluations.npz").is_file() and list(run.glob("*.monitor.csv"))
+    cls = {"sac": SAC, "joint_sbd": JointSBD, "ppo": PPO}[METHODS[method].algo]
+    model = cls.load(run / f"{task}.zip")
+    if method.startswith("modular"):
+        assert model.observation_space.shape == gym.make(task).observation_space.shape
+        return
+    env = gym.make(task)
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert env.action_space.contains(action.astype(np.float32))
+    if method in ("marl", "marl-sbd"):
+        assert [a.name for a in model.policy.agents] == [a.name for a in env.unwrapped.agents]
+
+
+ALL_RUNS = [
+    pytest.param(m, t, marks=() if DEFAULT_RUNS[m] == t else pytest.mark.slow, id=f"{m}-{t}") for m in METHODS for t in TASKS
+]
+
+
+@pytest.mark.parametrize(("method", "task"), ALL_RUNS)
+def test_method_runs_end_to_end(method: str, task: str, workdir: pathlib.Path, monkeypatch) -> None:
+    check_run(method, task, run_method(method, task, workdir, monkeypatch))
+
+
+def test_unknown_names_list_the_valid_ones(capsys) -> None:
+    assert main(["train", "ppo", "AntPush-v0"]) == 2
+    assert "valid methods: rl, marl, rl-sbd, marl-sbd, modular, modular-sbd" in capsys.readouterr().err
+    assert main(["train", "rl", "AntPush-v1"]) == 2
+    assert "valid tasks: JacoPickPushPlace-v0, JacoBarMoving-v0, AntPush-v0" in capsys.readouterr().err
+
+
+def test_missing_primitives_say_which_command_makes_them(tmp_path: pathlib.Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "modular", "JacoPickPushPlace-v0"]) == 2
+    err = capsys.readouterr().err
+    assert "logs/primitives/jaco-push-left-div0/sac_sbd/JacoPush-v0_1/JacoPush-v0.zip" in err
+    assert "python -m sb3_sbd.methods primitives modular JacoPickPushPlace-v0" in err
+    expected = "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --env-kwargs arm:\"'left'\" --hyperparams diversity_coef:0.0"
+    assert f"{expected} -f logs/primitives/jaco-push-left-div0 --seed 0" in err
+    assert not (tmp_path / "logs").exists(), "nothing was trained"
+
+
+def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path: pathlib.Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["primitives", "modular-sbd", "AntPush-v0", "-n", "20", "--verbose", "0"]) == 0
+    assert methods.missing_primitives("modular-sbd", "AntPush-v0") == []
+    assert sorted(p.name for p in (tmp_path / "logs" / "primitives").iterdir()) == [
+        "ant-down",
+        "ant-left",
+        "ant-right",
+        "ant-up",
+    ]

@@ -1,0 +1,95 @@
+"""python -m sb3_sbd.table: finished runs in RL Zoo's layout -> the paper's Table 1 and learning curves."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+from collections import OrderedDict
+
+import numpy as np
+import pytest
+import yaml
+from gymnasium import spaces
+
+from sb3_sbd import methods, table
+from sb3_sbd.primitives import FrozenPrimitive
+
+
+def fake_run(
+    root: pathlib.Path, method: str, task: str, run_id: int, evaluations: list[list[bool]], config: dict | None = None
+) -> pathlib.Path:
+    """A run folder as RL Zoo writes it: evaluations.npz, a monitor file with is_success, the saved config."""
+    run = root / method / methods.METHODS[method].algo / f"{task}_{run_id}"
+    (run / task).mkdir(parents=True)
+    successes = np.array(evaluations, dtype=bool)
+    np.savez(
+        run / "evaluations.npz",
+        timesteps=np.arange(1, len(evaluations) + 1) * 100,
+        results=successes * 10.0,
+        ep_lengths=np.full(successes.shape, 100),
+        successes=successes,
+    )
+    lines = ["#" + json.dumps({"t_start": 0.0, "env_id": task}), "r,l,t,is_success"]
+    lines += [f"{float(s)},100,{i},{bool(s)}" for i, s in enumerate(successes.reshape(-1))]
+    (run / "0.monitor.csv").write_text("\n".join(lines) + "\n")
+    (run / task / "config.yml").write_text(yaml.dump(OrderedDict(sorted((config or {"policy": "MlpPolicy"}).items()))))
+    return run
+
+
+def primitive(path: pathlib.Path, steps: int) -> str:
+    weights = [(np.zeros((2, 6)), np.zeros(2))]
+    box = spaces.Box(-1, 1, (4,), dtype=np.float32)
+    FrozenPrimitive(weights, box, spaces.Box(-1, 1, (2,), dtype=np.float32), 2, metadata={"num_timesteps": steps}).save(path)
+    return str(path)
+
+
+@pytest.fixture
+def logs(tmp_path: pathlib.Path) -> pathlib.Path:
+    root = tmp_path / "logs"
+    # RL on Pick-Push-Place, two seeds: only the last evaluation of each counts (3 of 8 pooled episodes succeed).
+    fake_run(root, "rl", "JacoPickPushPlace-v0", 1, [[True, True, True, True], [True, False, False, False]])
+    fake_run(root, "rl", "JacoPickPushPlace-v0", 2, [[True, True, False, False]])
+    fake_run(root, "marl", "AntPush-v0", 1, [[False] * 5])
+    pick, push = primitive(tmp_path / "pick.npz", 300), primitive(tmp_path / "push.npz", 500)
+    wrapper = [{"sb3_sbd.wrappers.HierarchicalSkillEnv": {"primitives": {"right": [pick, push], "left": [push]}}}]
+    fake_run(root, "modular-sbd", "JacoPickPushPlace-v0", 1, [[True] * 9 + [False]], {"env_wrapper": wrapper})
+    (root / "rl" / "sac" / "JacoPickPushPlace-v0_3").mkdir()  # started, never evaluated
+    (root / "rl" / "sac" / "Pendulum-v1_1").mkdir()
+    return root
+
+
+def test_table_rows(logs: pathlib.Path, tmp_path: pathlib.Path, capsys) -> None:
+    out = tmp_path / "docs" / "results.md"
+    assert table.main([str(logs), "--out", str(out), "--window", "2"]) == 0
+    text = out.read_text()
+    assert "| method | JacoPickPushPlace-v0 | AntPush-v0 |" in text
+    assert "| RL | 0.375 +- 0.484 |  |" in text
+    assert "| MARL |  | 0.000 +- 0.000 |" in text
+    assert "| Modular-SBD | 0.900 +- 0.300 |  |" in text
+    assert "| RL | seeds 2, episodes 8: 0.375 +- 0.125 |  |" in text  # seeds: 0.25 and 0.5
+    assert text.index("| RL |") < text.index("| MARL |") < text.index("| Modular-SBD |"), "Table 1's order"
+    for task in ("JacoPickPushPlace-v0", "AntPush-v0"):
+        assert (out.parent / f"results_{task}.png").stat().st_size > 0
+        assert f"![learning curves](results_{task}.png)" in text
+    err = capsys.readouterr().err
+    assert "JacoPickPushPlace-v0_3: no evaluations.npz" in err and "Pendulum-v1_1: not a run of one of the tasks" in err
+
+
+def test_modular_runs_are_charged_their_primitives_once(logs: pathlib.Path) -> None:
+    run = logs / "modular-sbd" / "ppo" / "JacoPickPushPlace-v0_1"
+    assert table.charged_steps(run, "JacoPickPushPlace-v0") == 800
+    assert table.charged_steps(logs / "marl" / "sac" / "AntPush-v0_1", "AntPush-v0") == 0
+
+
+def test_no_runs(tmp_path: pathlib.Path) -> None:
+    assert table.main([str(tmp_path / "missing")]) == 2
+    assert table.main([str(tmp_path), "--out", str(tmp_path / "r.md")]) == 1
+
+
+def test_table_of_tiny_real_runs(tmp_path: pathlib.Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    train = ["train", "rl", "AntPush-v0", "--seeds", "0", "1", "-n", "200", "--eval-episodes", "2", "--n-evals", "1"]
+    assert methods.main([*train, "--verbose", "0", "--hyperparams", "learning_starts:150", "gradient_steps:2"]) == 0
+    assert table.main(["logs", "--out", "results.md", "--window", "5"]) == 0
+    text = (tmp_path / "results.md").read_text()
+    assert "| RL | seeds 2, episodes 4: " in text and (tmp_path / "results_AntPush-v0.png").is_file()
