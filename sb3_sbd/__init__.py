@@ -2,6 +2,7 @@
 
 from sb3_sbd.envs import register_envs
 from sb3_sbd.evaluation import evaluate_success
+from sb3_sbd.joint import JointSBD
 from sb3_sbd.policies import MetaPolicy
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 from sb3_sbd.sac_sbd import SACSBD
@@ -17,6 +18,7 @@ __all__ = [
     "FlatHybridAction",
     "FrozenPrimitive",
     "HierarchicalSkillEnv",
+    "JointSBD",
     "MetaPolicy",
     "__version__",
     "as_primitive",

@@ -23,7 +23,6 @@ from sb3_sbd.policies.marl_policy import MARLSBDPolicy
 from sb3_sbd.policies.meta_policy import META_NET_ARCH
 from sb3_sbd.policies.sac_policy import SACSBDPolicy
 from sb3_sbd.sac_sbd import SACSBD
-from sb3_sbd.wrappers.diversity import DiversityReward
 from sb3_sbd.wrappers.latent import latent_observation_space
 
 
@@ -187,14 +186,9 @@ class JointSBD(SACSBD):
         meta._setup_model()
         return meta
 
-    def _wrap_latent(self, env: VecEnv) -> VecEnv:
-        """The training VecEnv: z from the meta policy, and the diversity bonus at collection time."""
-        if self._vec_normalize_env is not None:
-            raise ValueError("JointSBD does not support VecNormalize: normalise inside the environment instead")
-        wrapped: VecEnv = MetaLatentVecEnv(env, self.meta, self.skill_interval)
-        if self.bonus_mode == "collection" and self.diversity_coef > 0:
-            wrapped = DiversityReward(wrapped, self.discriminator, self.diversity_coef)
-        return wrapped
+    def _latent_env(self, env: VecEnv) -> VecEnv:
+        """z comes from the meta policy, every ``skill_interval`` steps."""
+        return MetaLatentVecEnv(env, self.meta, self.skill_interval)
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
         result = super()._setup_learn(*args, **kwargs)

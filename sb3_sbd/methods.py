@@ -164,12 +164,8 @@ def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -
 def zoo_train(argv: Sequence[str]) -> None:
     """Run ``rl_zoo3 train`` with these arguments, in this process (so sb3-sbd's algorithms are registered)."""
     import rl_zoo3.train
-    import rl_zoo3.utils
-
-    from sb3_sbd.joint import JointSBD
 
     register_algos()
-    rl_zoo3.utils.ALGOS.setdefault("joint_sbd", JointSBD)  # until sb3_sbd.zoo.ZOO_ALGOS lists it
     saved = sys.argv
     sys.argv = ["rl_zoo3 train", *argv]
     try:

@@ -152,10 +152,14 @@ class SACSBD(SAC):
                 "SACSBD does not support VecNormalize: the replay buffer must store z with every observation and the "
                 "bonus with every reward. Normalise inside the environment instead."
             )
-        wrapped: VecEnv = LatentVecEnv(env, self.latent_dim, seed=self.seed)
+        wrapped = self._latent_env(env)
         if self.bonus_mode == "collection" and self.diversity_coef > 0:
             wrapped = DiversityReward(wrapped, self.discriminator, self.diversity_coef)
         return wrapped
+
+    def _latent_env(self, env: VecEnv) -> VecEnv:
+        """The wrapper that gives every episode its z (here drawn from the prior; JointSBD's meta policy picks it)."""
+        return LatentVecEnv(env, self.latent_dim, seed=self.seed)
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
         """Set a new environment (with the environment's own observation space; z is added here)."""

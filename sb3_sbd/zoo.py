@@ -16,10 +16,11 @@ import pathlib
 from types import ModuleType
 from typing import Any
 
+from sb3_sbd.joint import JointSBD
 from sb3_sbd.sac_sbd import SACSBD
 
 #: Algorithms sb3-sbd adds to RL Zoo, by the name ``--algo`` takes.
-ZOO_ALGOS = {"sac_sbd": SACSBD}
+ZOO_ALGOS = {"sac_sbd": SACSBD, "joint_sbd": JointSBD}
 
 
 def hyperparams_dir() -> pathlib.Path:

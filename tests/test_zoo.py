@@ -34,14 +34,16 @@ def test_register_algos_from_python():
     import rl_zoo3
 
     register_algos()
-    assert rl_zoo3.ALGOS["sac_sbd"] is ZOO_ALGOS["sac_sbd"]
+    for name in ("sac_sbd", "joint_sbd"):
+        assert rl_zoo3.ALGOS[name] is ZOO_ALGOS[name]
+        assert default_config(name).is_file()
 
 
 def test_import_hook_is_installed():
     """The literal `rl_zoo3 train --algo sac_sbd` relies on sb3_sbd_zoo.pth (installed by `pip install .`)."""
-    code = "import rl_zoo3, sys; print('sac_sbd' in rl_zoo3.ALGOS, 'sb3_sbd' in sys.modules)"
+    code = "import rl_zoo3, sys; print('sac_sbd' in rl_zoo3.ALGOS, 'joint_sbd' in rl_zoo3.ALGOS, 'sb3_sbd' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, check=True).stdout
-    assert out.split() == ["True", "True"], "sb3_sbd_zoo.pth is missing: reinstall with `pip install .` (see README)"
+    assert out.split() == ["True", "True", "True"], "sb3_sbd_zoo.pth is missing: reinstall with `pip install .` (see README)"
 
 
 @pytest.mark.parametrize("env_id", [pytest.param("Pendulum-v1", marks=pytest.mark.slow), "JacoPick-v0"])

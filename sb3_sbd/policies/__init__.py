@@ -1,7 +1,18 @@
 """Policies of sb3-sbd."""
 
 from sb3_sbd.policies.discriminator import Discriminator
+from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy, MultiAgentDiscriminator
 from sb3_sbd.policies.meta_policy import HybridBox, HybridDistribution, MetaPolicy
 from sb3_sbd.policies.sac_policy import MlpPolicy, SACSBDPolicy
 
-__all__ = ["Discriminator", "HybridBox", "HybridDistribution", "MetaPolicy", "MlpPolicy", "SACSBDPolicy"]
+__all__ = [
+    "Discriminator",
+    "HybridBox",
+    "HybridDistribution",
+    "MARLPolicy",
+    "MARLSBDPolicy",
+    "MetaPolicy",
+    "MlpPolicy",
+    "MultiAgentDiscriminator",
+    "SACSBDPolicy",
+]

@@ -332,18 +332,12 @@ class MARLSBDPolicy(MARLPolicy, SACSBDPolicy):
             for i, agent in enumerate(self.agents)
         )
 
-    def _build(self, lr_schedule: Schedule) -> None:
-        super()._build(lr_schedule)
-        # SACSBDPolicy built one discriminator on the whole observation: MARL-SBD has one per agent instead.
-        self.discriminator = MultiAgentDiscriminator(
+    def make_discriminator(self) -> MultiAgentDiscriminator:
+        """One discriminator per agent, each on its own sub-observation and its own z_i."""
+        return MultiAgentDiscriminator(
             self.agents,
             self.env_observation_space.shape[0],  # type: ignore[index]
             self.agent_latent_dim,
             self.discriminator_arch,
             self.activation_fn,
-        ).to(self.device)
-        self.discriminator.optimizer = self.optimizer_class(
-            self.discriminator.parameters(),
-            lr=lr_schedule(1),  # type: ignore[call-arg]
-            **self.optimizer_kwargs,
         )

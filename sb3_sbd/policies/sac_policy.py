@@ -60,11 +60,13 @@ class SACSBDPolicy(SACPolicy):
             **kwargs,
         )
 
+    def make_discriminator(self) -> Discriminator:
+        """Build q_phi (subclasses with another discriminator, e.g. one per agent, override this)."""
+        return Discriminator(self.env_observation_space.shape[0], self.latent_dim, self.discriminator_arch, self.activation_fn)
+
     def _build(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)
-        self.discriminator = Discriminator(
-            self.env_observation_space.shape[0], self.latent_dim, self.discriminator_arch, self.activation_fn
-        ).to(self.device)
+        self.discriminator = self.make_discriminator().to(self.device)
         self.discriminator.optimizer = self.optimizer_class(
             self.discriminator.parameters(),
             lr=lr_schedule(1),  # type: ignore[call-arg]
