@@ -57,7 +57,7 @@ def ship(run_dir: pathlib.Path, name: str, episodes: int, seed: int, out_dir: pa
     env = Monitor(gym.make(facts["env_id"], **facts["env_kwargs"]))
     env.reset(seed=seed)
     np.random.seed(seed)  # predict() draws each episode's z from NumPy's global generator
-    result = evaluate_success(model, env, n_eval_episodes=episodes, deterministic=True)
+    result = evaluate_success(model, env, n_eval_episodes=episodes, deterministic=True)  # type: ignore[arg-type]
     primitive = FrozenPrimitive.from_model(model, metadata={"env_id": facts["env_id"], "env_kwargs": facts["env_kwargs"]})
     path = out_dir / f"{name}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)

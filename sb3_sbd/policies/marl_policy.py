@@ -332,7 +332,7 @@ class MARLSBDPolicy(MARLPolicy, SACSBDPolicy):
             for i, agent in enumerate(self.agents)
         )
 
-    def make_discriminator(self) -> MultiAgentDiscriminator:
+    def make_discriminator(self) -> MultiAgentDiscriminator:  # type: ignore[override]
         """One discriminator per agent, each on its own sub-observation and its own z_i."""
         return MultiAgentDiscriminator(
             self.agents,

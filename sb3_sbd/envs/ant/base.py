@@ -81,7 +81,7 @@ class AntSceneEnv(MujocoEnv):
         mujoco.mj_forward(self.model, self.data)
 
     # ----------------------------------------------------------------------------------------------- stepping
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         action = self._checked_action(action)
         before = self._measure()
         warnings_before = self._instability_warnings()
@@ -107,7 +107,7 @@ class AntSceneEnv(MujocoEnv):
             )
         if not np.isfinite(action).all():
             raise ValueError(f"{type(self).__name__}: the action contains NaN or infinite values: {action}")
-        return np.clip(action, self.action_space.low, self.action_space.high)
+        return np.clip(action, -1.0, 1.0)  # the action space and every actuator's ctrlrange
 
     def _instability_warnings(self) -> int:
         return int(self.data.warning.number[_INSTABILITY_WARNINGS].sum())
