@@ -20,7 +20,6 @@ import functools
 import pathlib
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import gymnasium as gym
 from stable_baselines3 import PPO
@@ -28,53 +27,20 @@ from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_sbd  # noqa: F401  (registers the environments)
 from sb3_sbd.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
+from sb3_sbd.methods import TASKS, hierarchical_kwargs, hyperparams, primitive_available
+from sb3_sbd.methods import missing_primitives_message as missing_primitives_message_for
 from sb3_sbd.policies.meta_policy import MetaPolicy
 from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
-PRIMITIVE_DIR = pathlib.Path("logs") / "primitives"
+# The default primitives and T_low of a task are those of its RL Zoo entry (hyperparams/ppo.yml for Modular-SBD,
+# hyperparams/ppo_modular.yml for Modular), so this script and `rl_zoo3 train --algo ppo` compose the same skills.
+METHOD = {False: "modular-sbd", True: "modular"}
 
 
-@dataclass(frozen=True)
-class PrimitiveRecipe:
-    """How a default primitive is trained: its env id and env kwargs (``rl_zoo3 --env-kwargs`` syntax)."""
-
-    env_id: str
-    env_kwargs: str = ""
-
-    def folder(self, name: str, modular: bool) -> pathlib.Path:
-        return PRIMITIVE_DIR / (f"{name}-div0" if modular else name)
-
-    def path(self, name: str, modular: bool) -> pathlib.Path:
-        """Where ``rl_zoo3 train -f <folder>`` writes the model of its first run."""
-        return self.folder(name, modular) / "sac_sbd" / f"{self.env_id}_1" / f"{self.env_id}.zip"
-
-    def command(self, name: str, modular: bool) -> str:
-        kwargs = f" --env-kwargs {self.env_kwargs}" if self.env_kwargs else ""
-        diversity = " --hyperparams diversity_coef:0.0" if modular else ""
-        return f"rl_zoo3 train --algo sac_sbd --env {self.env_id}{kwargs}{diversity} -f {self.folder(name, modular)} --seed 0"
-
-
-RECIPES = {
-    "jaco-pick-right": PrimitiveRecipe("JacoPick-v0", "arm:\"'right'\""),
-    "jaco-place-center-right": PrimitiveRecipe("JacoPlaceCenter-v0"),
-    "jaco-place-towards-arm-right": PrimitiveRecipe("JacoPlaceTowardsArm-v0"),
-    "jaco-push-left": PrimitiveRecipe("JacoPush-v0", "arm:\"'left'\""),
-    **{f"ant-{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0") for d in ("up", "down", "left", "right")},
-}
-
-# The paper's composite tasks: default skills per agent (by recipe name) and T_low. Bar-Moving reuses the
-# right-arm primitives on the left arm, as the paper's reference does.
-TASKS: dict[str, tuple[dict[str, list[str]], int]] = {
-    "JacoPickPushPlace-v0": ({"right": ["jaco-pick-right", "jaco-place-center-right"], "left": ["jaco-push-left"]}, 1),
-    "JacoBarMoving-v0": (
-        {
-            "right": ["jaco-pick-right", "jaco-place-towards-arm-right"],
-            "left": ["jaco-pick-right", "jaco-place-towards-arm-right"],
-        },
-        1,
-    ),
-    "AntPush-v0": ({f"ant{i}": [f"ant-{d}" for d in ("up", "down", "left", "right")] for i in (0, 1)}, 5),
-}
+def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
+    """The primitives per agent and the skill interval of a paper task's yml entry."""
+    kwargs = hierarchical_kwargs(hyperparams(METHOD[modular], task))
+    return kwargs["primitives"], int(kwargs.get("skill_interval", 1))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -92,9 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="AGENT=PATH",
-        help="a skill of an agent: a saved SACSBD zip or a FrozenPrimitive .npz; repeat it, in skill order, for every "
-        f"skill of every agent. Default for the paper's tasks: the primitives under {PRIMITIVE_DIR}/ that the printed "
-        "rl_zoo3 commands train",
+        help="a skill of an agent: a saved SACSBD zip, a FrozenPrimitive .npz or a shipped primitive's name "
+        "(sb3_sbd.shipped_primitives()); repeat it, in skill order, for every skill of every agent. Default for the "
+        "paper's tasks: the primitives of the task's entry in hyperparams/ppo.yml (ppo_modular.yml with --modular)",
     )
     parser.add_argument(
         "--modular",
@@ -135,21 +101,16 @@ def resolve_primitives(args: argparse.Namespace) -> dict[str, list[str]]:
         return primitives
     if args.env not in TASKS:
         raise SystemExit(f"{args.env} has no default primitives: give them with --primitive AGENT=PATH")
-    skills, _ = TASKS[args.env]
-    return {agent: [str(RECIPES[name].path(name, args.modular)) for name in names] for agent, names in skills.items()}
+    return task_defaults(args.env, args.modular)[0]
 
 
 def missing_primitives_message(args: argparse.Namespace, primitives: dict[str, list[str]]) -> str | None:
-    missing = sorted({path for paths in primitives.values() for path in paths if not pathlib.Path(path).is_file()})
+    missing = sorted({path for paths in primitives.values() for path in paths if not primitive_available(path)})
     if not missing:
         return None
-    lines = [f"Missing primitive(s): {', '.join(missing)}."]
-    if not args.primitive:
-        skills, _ = TASKS[args.env]
-        names = sorted({name for agent_names in skills.values() for name in agent_names})
-        lines.append("Train them with (each takes hours on the reference budget; add -n 20000 for a quick try):")
-        lines += [f"  {RECIPES[name].command(name, args.modular)}" for name in names]
-    return "\n".join(lines)
+    if args.primitive:
+        return f"Missing primitive(s): {', '.join(missing)}."
+    return missing_primitives_message_for(METHOD[args.modular], args.env, missing)
 
 
 def wrap(env: gym.Env, primitives: dict[str, list[str]], skill_interval: int, behavior: bool) -> gym.Env:
@@ -186,7 +147,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     behavior = not args.modular
     method = "Modular-SBD" if behavior else "Modular"
-    skill_interval = args.skill_interval or TASKS.get(args.env, ({}, 1))[1]
+    skill_interval = args.skill_interval or (task_defaults(args.env, args.modular)[1] if args.env in TASKS else 1)
     log_dir = args.log_dir or pathlib.Path("logs") / "compose" / f"{args.env.split(':')[-1]}_{method}_seed{args.seed}"
     log_dir.mkdir(parents=True, exist_ok=True)
     wrapper = functools.partial(wrap, primitives=primitives, skill_interval=skill_interval, behavior=behavior)
@@ -209,7 +170,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         verbose=args.verbose,
         device="cpu",
     )
-    skills = {agent: [pathlib.Path(path).stem for path in paths] for agent, paths in primitives.items()}
+    skills = {agent: [pathlib.Path(path).name for path in paths] for agent, paths in primitives.items()}
     print(f"{method} on {args.env}: skills {skills}, T_low = {skill_interval}, {args.timesteps} meta steps")
     model.learn(args.timesteps)
     model.save(log_dir / "meta_policy.zip")

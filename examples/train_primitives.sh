@@ -6,7 +6,9 @@
 #   bash examples/train_primitives.sh pick-right                                 # one of them
 #
 # Names: pick-right, place-center, place-towards-arm, push-left (diversity as the paper) and the same with
-# "-div0" (diversity 0, the Modular baseline's primitives). Ship a finished run with `python -m sb3_sbd.ship`.
+# "-div0" (diversity 0, the Modular baseline's primitives); pick-right-soft is pick-right with the block-stability
+# penalties 10x below the paper's (drift_coef = rotation_coef = 100, see docs/results.md for why).
+# Ship a finished run with `python -m sb3_sbd.ship`.
 set -euo pipefail
 STEPS=${STEPS:-300000}
 LOG=${LOG:-runs/primitives}
@@ -15,18 +17,19 @@ SEED=${SEED:-0}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 
 train() {  # name
-  local name=$1 env coef_args=()
+  local name=$1 env coef_args=() env_args=()
   case ${name%-div0} in
     pick-right) env=JacoPick-v0 ;;  # arm="right" is the env's default
+    pick-right-soft) env=JacoPick-v0 env_args=(--env-kwargs drift_coef:100.0 rotation_coef:100.0) ;;
     place-center) env=JacoPlaceCenter-v0 ;;
     place-towards-arm) env=JacoPlaceTowardsArm-v0 ;;
     push-left) env=JacoPush-v0 ;;  # arm="left" is the env's default
-    *) echo "unknown primitive $name (pick-right, place-center, place-towards-arm, push-left[-div0])" >&2; return 2 ;;
+    *) echo "unknown primitive $name (pick-right[-soft], place-center, place-towards-arm, push-left[-div0])" >&2; return 2 ;;
   esac
   [[ $name == *-div0 ]] && coef_args=(--hyperparams diversity_coef:0.0)
   mkdir -p "$LOG"
   rl_zoo3 train --algo sac_sbd --env "$env" -n "$STEPS" --seed "$SEED" -f "$LOG" --save-freq "$SAVE_FREQ" \
-    --eval-freq 20000 --eval-episodes 10 "${coef_args[@]}" > "$LOG/$name.log" 2>&1
+    --eval-freq 20000 --eval-episodes 10 "${env_args[@]}" "${coef_args[@]}" > "$LOG/$name.log" 2>&1
   echo "$name done ($(tail -n 1 "$LOG/$name.log"))"
 }
 

@@ -25,6 +25,7 @@ from typing import Any
 
 import yaml
 
+from sb3_sbd.shipped import shipped_primitives
 from sb3_sbd.zoo import hyperparams_dir, register_algos
 
 #: The paper's composite tasks, in the order of its Table 1.
@@ -118,16 +119,26 @@ def hyperparams(method: str, task: str) -> dict[str, Any]:
     return dict(entry)
 
 
-def primitive_paths(entry: dict[str, Any]) -> list[str]:
-    """The primitive paths a yml entry's ``HierarchicalSkillEnv`` wrapper is given (none for non-modular methods)."""
+def hierarchical_kwargs(entry: dict[str, Any]) -> dict[str, Any]:
+    """The arguments a yml entry gives its ``HierarchicalSkillEnv`` wrapper ({} for non-modular methods)."""
     wrappers = entry.get("env_wrapper") or []
-    paths: list[str] = []
     for wrapper in wrappers if isinstance(wrappers, list) else [wrappers]:
         if isinstance(wrapper, dict):
             (name, kwargs), *_ = wrapper.items()
             if name.endswith("HierarchicalSkillEnv"):
-                paths += [path for skills in kwargs["primitives"].values() for path in skills]
-    return list(dict.fromkeys(paths))
+                return dict(kwargs)
+    return {}
+
+
+def primitive_paths(entry: dict[str, Any]) -> list[str]:
+    """The primitives (paths or shipped names) a yml entry's ``HierarchicalSkillEnv`` is given, each once."""
+    primitives = hierarchical_kwargs(entry).get("primitives", {})
+    return list(dict.fromkeys(path for skills in primitives.values() for path in skills))
+
+
+def primitive_available(primitive: str) -> bool:
+    """Whether a primitive is a file on disk or the name of a shipped one (see :func:`sb3_sbd.shipped_primitives`)."""
+    return pathlib.Path(primitive).is_file() or primitive in shipped_primitives()
 
 
 def primitive_command(path: str | pathlib.Path) -> str | None:
@@ -147,7 +158,7 @@ def primitive_command(path: str | pathlib.Path) -> str | None:
 
 def missing_primitives(method: str, task: str) -> list[str]:
     """The primitives a method needs on a task that are not on disk (relative paths: from the working directory)."""
-    return [path for path in primitive_paths(hyperparams(method, task)) if not pathlib.Path(path).is_file()]
+    return [path for path in primitive_paths(hyperparams(method, task)) if not primitive_available(path)]
 
 
 def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -> str:

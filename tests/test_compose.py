@@ -18,6 +18,7 @@ from stable_baselines3 import PPO
 from toy_envs import PointReach
 
 from sb3_sbd.evaluation import success_curve
+from sb3_sbd.methods import PRIMITIVES
 from sb3_sbd.policies.meta_policy import HybridBox, MetaPolicy
 from sb3_sbd.primitives import FrozenPrimitive
 from sb3_sbd.sac_sbd import SACSBD
@@ -63,14 +64,14 @@ def test_help_documents_every_option() -> None:
     for action in actions:
         assert action.help, action.option_strings
         assert action.option_strings[0] in out
-    assert "rl_zoo3 commands" in out and "T_low" in out
+    assert "hyperparams/ppo.yml" in out and "T_low" in out
 
 
 def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)
     assert compose.main([]) == 2
     err = capsys.readouterr().err
-    assert "Missing primitive(s)" in err
+    assert "needs primitives that do not exist" in err
     assert "rl_zoo3 train --algo sac_sbd --env JacoPick-v0 --env-kwargs arm:\"'right'\"" in err
     assert "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --env-kwargs arm:\"'left'\"" in err
     assert "JacoPlaceCenter-v0" in err
@@ -100,16 +101,13 @@ def test_small_run_on_a_toy_task(tmp_path, toy_primitives, capsys, modular) -> N
 def test_default_run_on_jaco(tmp_path, monkeypatch, capsys) -> None:
     """The no-argument default, with primitives trained for a few hundred steps at the default paths."""
     monkeypatch.chdir(tmp_path)
-    names = sorted({name for names in compose.TASKS["JacoPickPushPlace-v0"][0].values() for name in names})
-    for env_id in ["JacoPickPushPlace-v0"] + [compose.RECIPES[name].env_id for name in names]:
-        try:
-            gym.make(env_id).close()
-        except ModuleNotFoundError as e:
-            pytest.skip(f"{env_id} is not available yet: {e}")
-    for name in names:
-        recipe = compose.RECIPES[name]
-        kwargs = {"arm": "right" if "right" in name else "left"} if recipe.env_kwargs else {}
-        train_primitive(gym.make(recipe.env_id, **kwargs), tmp_path / recipe.path(name, modular=False))
+    primitives, _ = compose.task_defaults("JacoPickPushPlace-v0", modular=False)
+    for path in {path for paths in primitives.values() for path in paths}:
+        if compose.primitive_available(path):
+            continue  # a shipped primitive
+        recipe = PRIMITIVES[pathlib.Path(path).parts[2]]
+        kwargs = {"arm": "right" if "right" in path else "left"} if recipe.env_kwargs else {}
+        train_primitive(gym.make(recipe.env_id, **kwargs), tmp_path / path)
     assert compose.main(["--timesteps", "2048", "--eval-episodes", "2", "--video"]) == 0
     log_dir = tmp_path / "logs" / "compose" / "JacoPickPushPlace-v0_Modular-SBD_seed0"
     assert (log_dir / "meta_policy.zip").is_file() and (log_dir / "episode.mp4").is_file()
@@ -129,11 +127,8 @@ def test_zoo_config_matches_the_paper_and_the_example() -> None:
             assert params["gamma"] == 0.99 and params["vf_coef"] == 0.5
             assert eval(params["monitor_kwargs"]) == {"info_keywords": ("is_success",)}
             hierarchical = params["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"]
-            expected = compose.resolve_primitives(
-                compose.build_parser().parse_args(["--env", env_id] + ["--modular"] * modular)
-            )
-            assert hierarchical["primitives"] == expected, (name, env_id)
-            assert hierarchical["skill_interval"] == compose.TASKS[env_id][1]
+            assert compose.task_defaults(env_id, modular) == (hierarchical["primitives"], hierarchical["skill_interval"])
+            assert hierarchical["skill_interval"] == (5 if env_id.startswith("Ant") else 1)  # the paper's T_low
             assert hierarchical.get("behavior", True) is not modular
             assert (len(params["env_wrapper"]) == 1) is modular  # FlatHybridAction for Modular-SBD only
             assert callable(get_wrapper_class(params))

@@ -64,18 +64,37 @@ class JacoPickEnv(JacoEnv):
     :param arm: ``"right"`` or ``"left"``
     :param pick_height: the height (m) the block must be held above
     :param hold_steps: consecutive steps above the pick height needed for success
+    :param drift_coef: weight of the block's xy displacement in the potential (the paper: 1000)
+    :param rotation_coef: weight of the block's rotation in the potential (the paper: 1000)
     :param kwargs: see :class:`~sb3_sbd.envs.jaco.base.JacoEnv`
     """
 
-    def __init__(self, arm: str = "right", pick_height: float = 0.93, hold_steps: int = 20, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        arm: str = "right",
+        pick_height: float = 0.93,
+        hold_steps: int = 20,
+        drift_coef: float = 1000.0,
+        rotation_coef: float = 1000.0,
+        **kwargs: Any,
+    ) -> None:
         check_arm(arm)
         self.arm = arm
         self._pick_height = pick_height
         self._hold_steps = hold_steps
+        self._drift_coef = drift_coef
+        self._rotation_coef = rotation_coef
         super().__init__(
             objects={"block": scene.object_start("block", arm)},
             agents=[(arm, "block")],
-            pickle_kwargs={"arm": arm, "pick_height": pick_height, "hold_steps": hold_steps, **kwargs},
+            pickle_kwargs={
+                "arm": arm,
+                "pick_height": pick_height,
+                "hold_steps": hold_steps,
+                "drift_coef": drift_coef,
+                "rotation_coef": rotation_coef,
+                **kwargs,
+            },
             **kwargs,
         )
         self._grip = self.data.site_xpos[self.model.site(f"{arm}_grip").id]
@@ -97,8 +116,8 @@ class JacoPickEnv(JacoEnv):
         return {
             "reward_height": 500.0 * (float(block[2]) - float(self._init_pos[2])),
             "reward_reach": -100.0 * math.dist(self._grip, block),
-            "reward_xy_drift": -1000.0 * math.dist(block[:2], self._init_pos[:2]),
-            "reward_rotation": -1000.0 * quat_distance(self._block_quat, self._init_quat),
+            "reward_xy_drift": -self._drift_coef * math.dist(block[:2], self._init_pos[:2]),
+            "reward_rotation": -self._rotation_coef * quat_distance(self._block_quat, self._init_quat),
         }
 
     def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
