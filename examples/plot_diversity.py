@@ -1,7 +1,7 @@
 """
 Show that the behavior embedding z changes what a shipped primitive does: for a handful of z, run the primitive
-from the same start states, plot the hand trajectories (SBD primitive beside its diversity-0 twin) and print the
-spread of final hand and object positions across z against the spread across start states.
+from the same start states, plot the hand trajectories (the SBD primitive beside its diversity-0 twin where that is
+shipped) and print the spread of final hand and object positions across z against the spread across start states.
 
     python examples/plot_diversity.py --names jaco/pick-right jaco/push-left --out docs/img
 """
@@ -63,9 +63,11 @@ def main() -> None:
     seeds = list(range(args.seeds))
     print("| primitive | hand spread across z (m) | across starts (m) | object spread across z (m) | across starts (m) |")
     print("| --- | --- | --- | --- | --- |")
+    shipped = sb3_sbd.shipped_primitives()
     for name in args.names:
-        fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharex=True, sharey=True)
-        for ax, variant in zip(axes, (name, f"{name}-div0"), strict=True):
+        variants = [v for v in (name, f"{name}-div0") if v in shipped]  # the diversity-0 twin, where it is shipped
+        fig, axes = plt.subplots(1, len(variants), figsize=(4.5 * len(variants), 4), sharex=True, sharey=True, squeeze=False)
+        for ax, variant in zip(axes[0], variants, strict=True):
             obs = trajectories(variant, latents, seeds)
             hand, hand_within = spreads(obs, HAND)
             obj, obj_within = spreads(obs, OBJECT)
@@ -76,8 +78,8 @@ def main() -> None:
                 ax.scatter(obs[i, :, -1, HAND.start], obs[i, :, -1, HAND.start + 2], color=color, s=12)
             ax.set_title(f"{variant}\nfinal-hand spread across z {hand:.3f} m (starts {hand_within:.3f} m)", fontsize=9)
             ax.set_xlabel("hand x relative to arm base (m)")
-        axes[0].set_ylabel("hand height relative to arm base (m)")
-        axes[0].legend(fontsize=7)
+        axes[0, 0].set_ylabel("hand height relative to arm base (m)")
+        axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
         path = args.out / f"diversity_{name.replace('/', '_')}.png"
         fig.savefig(path, dpi=110)

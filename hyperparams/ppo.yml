@@ -6,8 +6,9 @@
 #   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo.yml
 #
 # n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
-# and the success curves of sb3_sbd.evaluation count env steps. Primitive paths are relative to the working
-# directory: `python examples/compose.py` prints the rl_zoo3 commands that train them there.
+# and the success curves of sb3_sbd.evaluation count env steps. The Jaco tasks use the primitives shipped with
+# the package (names such as jaco/pick-right, see sb3_sbd.shipped_primitives()); the Ant paths are relative to the
+# working directory: `python examples/compose.py --env AntPush-v0` prints the rl_zoo3 commands that train them.
 
 default: &defaults
   policy: sb3_sbd.policies.meta_policy.MetaPolicy
@@ -29,10 +30,10 @@ JacoPickPushPlace-v0:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:
         primitives:
           right:
-            - logs/primitives/jaco-pick-right/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
-            - logs/primitives/jaco-place-center-right/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
+            - jaco/pick-right
+            - jaco/place-center
           left:
-            - logs/primitives/jaco-push-left/sac_sbd/JacoPush-v0_1/JacoPush-v0.zip
+            - jaco/push-left
         skill_interval: 1
     - sb3_sbd.wrappers.FlatHybridAction
 
@@ -43,11 +44,11 @@ JacoBarMoving-v0:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:
         primitives:
           right:
-            - logs/primitives/jaco-pick-right/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
-            - logs/primitives/jaco-place-towards-arm-right/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+            - jaco/pick-right
+            - jaco/place-towards-arm
           left:
-            - logs/primitives/jaco-pick-right/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
-            - logs/primitives/jaco-place-towards-arm-right/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+            - jaco/pick-right
+            - jaco/place-towards-arm
         skill_interval: 1
     - sb3_sbd.wrappers.FlatHybridAction
 

@@ -5,8 +5,9 @@
 #   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo_modular.yml
 #
 # n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
-# and the success curves of sb3_sbd.evaluation count env steps. Primitive paths are relative to the working
-# directory: `python examples/compose.py --modular` prints the rl_zoo3 commands that train them there.
+# and the success curves of sb3_sbd.evaluation count env steps. The Jaco tasks use shipped primitives (names such
+# as jaco/pick-right-div0, see sb3_sbd.shipped_primitives()); the Ant paths are relative to the working directory:
+# `python examples/compose.py --modular --env AntPush-v0` prints the rl_zoo3 commands that train them.
 
 default: &defaults
   policy: sb3_sbd.policies.meta_policy.MetaPolicy
@@ -28,10 +29,10 @@ JacoPickPushPlace-v0:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:
         primitives:
           right:
-            - logs/primitives/jaco-pick-right-div0/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
-            - logs/primitives/jaco-place-center-right-div0/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
+            - jaco/pick-right-div0
+            - jaco/place-center-div0
           left:
-            - logs/primitives/jaco-push-left-div0/sac_sbd/JacoPush-v0_1/JacoPush-v0.zip
+            - jaco/push-left-div0
         skill_interval: 1
         behavior: false
 
@@ -42,11 +43,11 @@ JacoBarMoving-v0:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:
         primitives:
           right:
-            - logs/primitives/jaco-pick-right-div0/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
-            - logs/primitives/jaco-place-towards-arm-right-div0/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+            - jaco/pick-right-div0
+            - jaco/place-towards-arm-div0
           left:
-            - logs/primitives/jaco-pick-right-div0/sac_sbd/JacoPick-v0_1/JacoPick-v0.zip
-            - logs/primitives/jaco-place-towards-arm-right-div0/sac_sbd/JacoPlaceTowardsArm-v0_1/JacoPlaceTowardsArm-v0.zip
+            - jaco/pick-right-div0
+            - jaco/place-towards-arm-div0
         skill_interval: 1
         behavior: false
 

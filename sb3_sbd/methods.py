@@ -168,7 +168,14 @@ def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -
     if known:
         lines.append(f"Make them with `python -m sb3_sbd.methods primitives {method} {task}`, which runs:")
         lines += [f"  {command}" for command in known]
-    lines += [f"  {path}: train a SACSBD primitive for this agent and save it there" for path, c in commands.items() if not c]
+    for path in (path for path, command in commands.items() if not command):
+        if path.startswith("jaco/"):  # a shipped primitive's name: trained by the script, then shipped
+            lines.append(
+                f"  {path}: bash examples/train_primitives.sh {path.removeprefix('jaco/')}, then "
+                f"python -m sb3_sbd.ship runs/primitives/sac_sbd/<Env>_<n> --name {path}"
+            )
+        else:
+            lines.append(f"  {path}: train a SACSBD primitive for this agent and save it there")
     return "\n".join(lines)
 
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import pathlib
+import shutil
+from collections.abc import Iterator
 
 import gymnasium as gym
 import numpy as np
@@ -11,7 +14,7 @@ import torch as th
 from stable_baselines3 import PPO, SAC
 from toy_envs import TwoPointReach
 
-from sb3_sbd import SACSBD, methods
+from sb3_sbd import SACSBD, FrozenPrimitive, methods, shipped
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.methods import METHODS, TASKS, hyperparams, main, primitive_paths
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
@@ -220,19 +223,38 @@ SMALL = {  # a few hundred steps, a little learning
 
 
 @pytest.fixture(scope="module")
-def workdir(tmp_path_factory) -> pathlib.Path:
-    """A working directory holding untrained primitives at the paths the modular methods' yml files name."""
+def workdir(tmp_path_factory) -> Iterator[pathlib.Path]:
+    """
+    A working directory holding untrained primitives at the paths the modular methods' yml files name; shipped
+    names that are not shipped (the diversity-0 Jaco twins) are added, untrained, to a temporary shipped folder.
+    """
     folder = tmp_path_factory.mktemp("runs")
+    shipped_dir = tmp_path_factory.mktemp("shipped")
+    manifest = shipped.read_manifest()
+    for entry in manifest.values():
+        (shipped_dir / entry["file"]).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(shipped.PRIMITIVES_DIR / entry["file"], shipped_dir / entry["file"])
     for method in ("modular", "modular-sbd"):
         for task in TASKS:
             for path in primitive_paths(hyperparams(method, task)):
+                if path.startswith("jaco/"):
+                    if path not in manifest:
+                        env_id = manifest[path.removesuffix("-div0")]["env_id"]
+                        file = shipped_dir / f"{path}.npz"
+                        FrozenPrimitive.from_model(SACSBD("MlpPolicy", env_id, diversity_coef=0.0)).save(file)
+                        manifest[path] = {**manifest[path.removesuffix("-div0")], "file": f"{path}.npz"}
+                        manifest[path]["sha256"] = shipped.file_sha256(file)
+                    continue
                 target = folder / path
                 if not target.exists():
-                    env_id = target.stem
-                    kwargs = {"arm": "left"} if "left" in path and env_id in ("JacoPick-v0", "JacoPush-v0") else {}
                     diversity = 0.0 if "-div0" in path else 0.1
-                    SACSBD("MlpPolicy", gym.make(env_id, **kwargs), diversity_coef=diversity).save(target)
-    return folder
+                    SACSBD("MlpPolicy", gym.make(target.stem), diversity_coef=diversity).save(target)
+    (shipped_dir / "manifest.json").write_text(json.dumps(manifest))
+    patch = pytest.MonkeyPatch()
+    patch.setattr(shipped, "PRIMITIVES_DIR", shipped_dir)
+    patch.setattr(shipped, "MANIFEST", shipped_dir / "manifest.json")
+    yield folder
+    patch.undo()
 
 
 def run_method(method: str, task: str, workdir: pathlib.Path, monkeypatch) -> pathlib.Path:
@@ -277,12 +299,12 @@ def test_unknown_names_list_the_valid_ones(capsys) -> None:
 
 def test_missing_primitives_say_which_command_makes_them(tmp_path: pathlib.Path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)
-    assert main(["train", "modular", "JacoPickPushPlace-v0"]) == 2
+    assert main(["train", "modular", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
-    assert "logs/primitives/jaco-push-left-div0/sac_sbd/JacoPush-v0_1/JacoPush-v0.zip" in err
-    assert "python -m sb3_sbd.methods primitives modular JacoPickPushPlace-v0" in err
-    expected = "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --env-kwargs arm:\"'left'\" --hyperparams diversity_coef:0.0"
-    assert f"{expected} -f logs/primitives/jaco-push-left-div0 --seed 0" in err
+    assert "logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip" in err
+    assert "python -m sb3_sbd.methods primitives modular AntPush-v0" in err
+    expected = "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 --hyperparams diversity_coef:0.0"
+    assert f"{expected} -f logs/primitives/ant-up-div0 --seed 0" in err
     assert not (tmp_path / "logs").exists(), "nothing was trained"
 
 
@@ -296,3 +318,11 @@ def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path: pathlib
         "ant-right",
         "ant-up",
     ]
+
+
+def test_missing_shipped_primitive_says_how_to_make_it():
+    from sb3_sbd.methods import missing_primitives_message
+
+    message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/fly-div0"])
+    assert "bash examples/train_primitives.sh fly-div0" in message
+    assert "python -m sb3_sbd.ship" in message and "--name jaco/fly-div0" in message

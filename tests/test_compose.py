@@ -69,13 +69,11 @@ def test_help_documents_every_option() -> None:
 
 def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)
-    assert compose.main([]) == 2
+    assert compose.main(["--env", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
     assert "needs primitives that do not exist" in err
-    assert "rl_zoo3 train --algo sac_sbd --env JacoPick-v0 --env-kwargs arm:\"'right'\"" in err
-    assert "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --env-kwargs arm:\"'left'\"" in err
-    assert "JacoPlaceCenter-v0" in err
-    assert compose.main(["--modular"]) == 2
+    assert "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 -f logs/primitives/ant-up --seed 0" in err
+    assert compose.main(["--env", "AntPush-v0", "--modular"]) == 2
     assert "--hyperparams diversity_coef:0.0" in capsys.readouterr().err
 
 

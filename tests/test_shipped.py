@@ -78,3 +78,25 @@ def test_every_shipped_primitive_loads_and_fits_its_env(name):
     action = primitive.act(obs, np.zeros(primitive.latent_dim))
     assert env.action_space.contains(action)
     assert pathlib.Path(shipped.primitive_path(name)).stat().st_size < 200_000
+
+
+#: What the package ships for the paper's Jaco tasks (docs/results.md says how each was trained).
+PAPER_PRIMITIVES = ("jaco/pick-right", "jaco/place-center", "jaco/place-towards-arm", "jaco/push-left")
+
+
+def test_the_jaco_primitives_are_shipped():
+    assert set(PAPER_PRIMITIVES) <= set(SHIPPED)
+
+
+def test_shipped_primitives_compose_on_pick_push_place():
+    env = sb3_sbd.HierarchicalSkillEnv(
+        gym.make("JacoPickPushPlace-v0"),
+        {"right": ["jaco/pick-right", "jaco/place-center"], "left": ["jaco/push-left"]},
+        skill_interval=1,
+    )
+    obs, _ = env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(5):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert np.isfinite(obs).all() and np.isfinite(reward)
+        assert len(info["skills"]) == 2 and not terminated and not truncated

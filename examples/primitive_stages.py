@@ -1,0 +1,63 @@
+"""
+Which stage of a Jaco primitive fails: run a saved SACSBD model (or checkpoints of one run) deterministically and
+print, per model, the mean over episodes of the closest grip-object distance (reach), the largest lift of the
+object, the final grip-object distance, the final object-goal distance where the task has a goal, and the success
+rate. The object is the block (pick, place) or the container (push).
+
+    python examples/primitive_stages.py runs/primitives/sac_sbd/JacoPick-v0_1/rl_model_*_steps.zip --episodes 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+import re
+
+import gymnasium as gym
+import numpy as np
+
+import sb3_sbd
+from sb3_sbd.ship import run_facts
+
+
+def stages(model: sb3_sbd.SACSBD, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
+    core = env.unwrapped
+    obj = core.data.xpos[core.model.body("container" if hasattr(core, "destination") else "block").id]
+    goal = getattr(core, "goal", getattr(core, "destination", None))
+    rows = []
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=seed + episode)
+        z = np.random.default_rng(seed + episode).standard_normal(model.latent_dim)
+        start_z, closest, lift, done, info = float(obj[2]), math.inf, 0.0, False, {}
+        while not done:
+            action, _ = model.predict(obs, state=z, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            closest = min(closest, math.dist(core._grip, obj))
+            lift = max(lift, float(obj[2]) - start_z)
+            done = terminated or truncated
+        goal_distance = math.dist(obj[:2], goal[:2]) if goal is not None else math.nan
+        rows.append([closest, lift, math.dist(core._grip, obj), goal_distance, float(info["is_success"])])
+    names = ("closest_reach_m", "max_lift_m", "final_reach_m", "final_goal_xy_m", "success")
+    return dict(zip(names, np.mean(rows, axis=0), strict=True))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("models", nargs="+", type=pathlib.Path, help="SACSBD zips of one RL Zoo run (final or checkpoints)")
+    parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes per model")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (and of its z)")
+    args = parser.parse_args()
+    facts = run_facts(args.models[0].parent)
+    env = gym.make(facts["env_id"], **facts["env_kwargs"])
+    print(f"{facts['env_id']} {facts['env_kwargs'] or ''}")
+    print("| model | closest reach (m) | max lift (m) | final reach (m) | final goal xy (m) | success |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    steps = {path: int(m.group(1)) if (m := re.search(r"_(\d+)_steps", path.name)) else math.inf for path in args.models}
+    for path in sorted(args.models, key=steps.__getitem__):
+        row = stages(sb3_sbd.SACSBD.load(path, device="cpu"), env, args.episodes, args.seed)
+        print(f"| {path.name} | " + " | ".join(f"{value:.3f}" for value in row.values()) + " |")
+
+
+if __name__ == "__main__":
+    main()
