@@ -263,14 +263,16 @@ def test_render(mode):
     env.close()
 
 
-@pytest.mark.parametrize("env_id", ["JacoPick-v0", "JacoPlaceCenter-v0", "JacoPush-v0"])
+@pytest.mark.parametrize(
+    "env_id", ["JacoPick-v0", "JacoPlaceCenter-v0", "JacoPush-v0", "JacoPickPushPlace-v0", "JacoBarMoving-v0"]
+)
 def test_potential_terms_telescope(env_id):
     """Distance-like terms are paid as the change of a potential: over an episode they sum to Phi(end) - Phi(start)."""
     env = gym.make(env_id)
     env.reset(seed=3)
     core = env.unwrapped
     start = core._potentials()
-    assert start, "the single-arm tasks have potential terms"
+    assert start, "every task has potential terms"
     totals = dict.fromkeys(start, 0.0)
     env.action_space.seed(3)
     for _ in range(30):

@@ -55,7 +55,6 @@ class JacoBarMovingEnv(JacoEnv):
         self._grips = [self.data.site_xpos[self.model.site(f"{arm}_grip").id] for arm in scene.ARMS]
         self._handles = [self.data.site_xpos[self.model.site(f"bar_{arm}").id] for arm in scene.ARMS]
         self._bar = self.data.xpos[self.model.body("bar").id]
-        self._potential: dict[str, float] = {}
         self._lifted = False
         self._succeeded = False
 
@@ -74,7 +73,6 @@ class JacoBarMovingEnv(JacoEnv):
     def _reset_task(self) -> None:
         self._lifted = False
         self._succeeded = False
-        self._potential = self._potentials()
 
     def is_success(self) -> bool:
         """Lifted once, and now within 0.04 m of the target in xy and in height."""
@@ -82,10 +80,7 @@ class JacoBarMovingEnv(JacoEnv):
         return self._lifted and close_xy and abs(float(self._bar[2]) - self.target[2]) < 0.04
 
     def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
-        potential = self._potentials()
-        terms = {name: value - self._potential[name] for name, value in potential.items()}
-        self._potential = potential
         success = self.is_success()
-        terms["reward_success"] = 100.0 * (success and not self._succeeded)
+        terms = {"reward_success": 100.0 * (success and not self._succeeded)}
         self._succeeded = self._succeeded or success
         return terms, scene.off_table(self._bar), success

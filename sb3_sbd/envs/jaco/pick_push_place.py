@@ -56,7 +56,6 @@ class JacoPickPushPlaceEnv(JacoEnv):
         self._block = self.data.xpos[self.model.body("block").id]
         self._container = self.data.xpos[self.model.body("container").id]
         self._container_quat = self.data.xquat[self.model.body("container").id]
-        self._potential: dict[str, float] = {}
         self._lifted = False
         self._succeeded = False
 
@@ -75,7 +74,6 @@ class JacoPickPushPlaceEnv(JacoEnv):
     def _reset_task(self) -> None:
         self._lifted = False
         self._succeeded = False
-        self._potential = self._potentials()
 
     def is_success(self) -> bool:
         """The block touches the container's floor and the container stands upright on the table."""
@@ -83,11 +81,8 @@ class JacoPickPushPlaceEnv(JacoEnv):
         return self.contacts("block_in_container") > 0 and on_table and upright(self._container_quat)
 
     def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
-        potential = self._potentials()
-        terms = {name: value - self._potential[name] for name, value in potential.items()}
-        self._potential = potential
         success = self.is_success()
-        terms["reward_success"] = 50.0 * (success and not self._succeeded)
+        terms = {"reward_success": 50.0 * (success and not self._succeeded)}
         self._succeeded = self._succeeded or success
         failed = scene.off_table(self._block) or scene.off_table(self._container) or not upright(self._container_quat)
         return terms, failed, success
