@@ -21,13 +21,15 @@ from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH
 PAPER = dict(learning_rate=3e-4, batch_size=256, gamma=0.99, tau=0.005, train_freq=(1, "episode"), gradient_steps=50)
 
 
-def time_training(algo: str, env_id: str, steps: int, seed: int) -> float:
+def time_training(algo: str, env_id: str, steps: int, seed: int, discriminator_steps: float = 1.0) -> float:
     """Seconds per env step of ``learn(steps)``, learning from the start (after one batch of random steps)."""
     kwargs = dict(PAPER, learning_starts=256, buffer_size=steps, seed=seed, device="cpu")
     if algo == "sac":
         model = SAC("MlpPolicy", env_id, policy_kwargs={"net_arch": DEFAULT_NET_ARCH}, **kwargs)
     else:
-        model = sb3_sbd.SACSBD("MlpPolicy", env_id, diversity_coef=0.1, **kwargs)
+        model = sb3_sbd.SACSBD(
+            "MlpPolicy", env_id, diversity_coef=0.1, discriminator_gradient_steps=discriminator_steps, **kwargs
+        )
     start = time.perf_counter()
     model.learn(steps)
     return (time.perf_counter() - start) / steps
@@ -55,6 +57,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000, help="env steps per timed run")
     parser.add_argument("--repeats", type=int, default=2, help="alternating runs of each algorithm")
     parser.add_argument("--calls", type=int, default=5000, help="inference calls timed")
+    parser.add_argument(
+        "--discriminator-gradient-steps", type=float, default=1.0, help="SACSBD's discriminator updates per SAC update"
+    )
     args = parser.parse_args()
     th.set_num_threads(1)
     gym.make(args.env).close()  # fail early on a wrong id
@@ -62,9 +67,10 @@ def main() -> None:
     times: dict[str, list[float]] = {"sac": [], "sac_sbd": []}
     for repeat in range(args.repeats):
         for algo in ("sac", "sac_sbd"):
-            times[algo].append(time_training(algo, args.env, args.steps, seed=repeat))
+            times[algo].append(time_training(algo, args.env, args.steps, repeat, args.discriminator_gradient_steps))
     sac, sbd = min(times["sac"]), min(times["sac_sbd"])
-    print(f"env {args.env}, {args.steps} steps, best of {args.repeats}, torch threads 1")
+    print(f"env {args.env}, {args.steps} steps, best of {args.repeats}, torch threads 1, ", end="")
+    print(f"discriminator_gradient_steps={args.discriminator_gradient_steps}")
     print(f"SAC     {sac * 1e3:.3f} ms/step")
     print(f"SACSBD  {sbd * 1e3:.3f} ms/step")
     print(f"ratio SACSBD / SAC = {sbd / sac:.3f}  (goal <= 1.05)")

@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_sbd.buffers import LatentReplayBuffer
 from sb3_sbd.latent_space import check_conditionable, latent_observation_space
-from sb3_sbd.policies.discriminator import Discriminator
+from sb3_sbd.policies.discriminator import Discriminator, bonus_from_log_q
 from sb3_sbd.policies.sac_policy import SACSBDPolicy
 from sb3_sbd.save_util import read_sacsbd_metadata
 from sb3_sbd.wrappers.diversity import DiversityReward, diversity_bonus
@@ -51,7 +51,8 @@ class SACSBD(SAC):
     :param latent_dim: size of the behavior embedding z (the paper: 5)
     :param diversity_coef: lambda_2, the weight of the diversity bonus (the paper: 0.01 for pick, 0.1 elsewhere)
     :param bonus_mode: ``"collection"`` or ``"relabel"``, see above
-    :param discriminator_gradient_steps: discriminator updates per SAC gradient step (each on its own batch)
+    :param discriminator_gradient_steps: discriminator updates per SAC gradient step, each on its own batch;
+        a fraction trains it less often (0.2: 10 updates per 50 SAC steps), which cuts SACSBD's overhead over SAC
     :param kwargs: every other argument of SB3's ``SAC`` (learning_rate, buffer_size, batch_size, train_freq, ...)
     """
 
@@ -67,7 +68,7 @@ class SACSBD(SAC):
         latent_dim: int = 5,
         diversity_coef: float = 0.1,
         bonus_mode: BonusMode = "collection",
-        discriminator_gradient_steps: int = 1,
+        discriminator_gradient_steps: float = 1.0,
         learning_rate: float | Schedule = 3e-4,
         buffer_size: int = 100_000,
         batch_size: int = 256,
@@ -81,6 +82,8 @@ class SACSBD(SAC):
             raise ValueError(f"bonus_mode must be 'collection' or 'relabel', got {bonus_mode!r}")
         if not np.isfinite(diversity_coef) or diversity_coef < 0:
             raise ValueError(f"diversity_coef must be a finite number >= 0, got {diversity_coef!r}")
+        if not discriminator_gradient_steps > 0:
+            raise ValueError(f"discriminator_gradient_steps must be > 0, got {discriminator_gradient_steps!r}")
         if kwargs.get("n_steps", 1) != 1:
             raise ValueError("SACSBD does not support n-step returns (n_steps must be 1)")
         if hasattr(env, "observation_space"):
@@ -182,27 +185,28 @@ class SACSBD(SAC):
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         super().train(gradient_steps, batch_size)
-        self._train_discriminator(gradient_steps * self.discriminator_gradient_steps, batch_size)
+        self._train_discriminator(max(1, round(gradient_steps * self.discriminator_gradient_steps)), batch_size)
 
     def _train_discriminator(self, gradient_steps: int, batch_size: int) -> None:
         assert self.replay_buffer is not None
         self._update_learning_rate(self.discriminator.optimizer)
         losses, bonuses = [], []
         for _ in range(gradient_steps):
-            observations = self.replay_buffer.sample(batch_size).next_observations
-            states, z = self.policy.split(observations)
+            states, z = self.policy.split(self.replay_buffer.sample(batch_size).next_observations)
             log_q = self.discriminator.log_prob(states, z)
             loss = -log_q.mean()
             self.discriminator.optimizer.zero_grad()
             loss.backward()
             self.discriminator.optimizer.step()
-            losses.append(loss.item())
-            with th.no_grad():
-                bonuses.append(diversity_bonus(self.discriminator, observations, self.diversity_coef).mean().item())
+            # Logged as tensors and read once at the end: one sync instead of two per step.
+            losses.append(loss.detach())
+            bonuses.append(bonus_from_log_q(log_q.detach(), z).mean())
         if losses:
-            self.logger.record("train/discriminator_loss", np.mean(losses))
-            self.logger.record("train/discriminator_log_likelihood", -np.mean(losses))
-            self.logger.record("train/diversity_bonus", np.mean(bonuses))
+            loss_mean = th.stack(losses).mean().item()
+            self.logger.record("train/discriminator_loss", loss_mean)
+            self.logger.record("train/discriminator_log_likelihood", -loss_mean)
+            # the bonus of each batch under the discriminator before that batch's update
+            self.logger.record("train/diversity_bonus", self.diversity_coef * th.stack(bonuses).mean().item())
 
     # ------------------------------------------------------------------ acting
 

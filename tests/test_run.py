@@ -154,3 +154,16 @@ def test_vec_normalize_refused():
     env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=1))
     with pytest.raises(ValueError, match="VecNormalize"):
         SACSBD("MlpPolicy", env)
+
+
+def test_discriminator_update_ratio():
+    model = SACSBD(
+        "MlpPolicy", SuccessEnv(), discriminator_gradient_steps=0.2, train_freq=(1, "episode"), gradient_steps=10, **TINY
+    )
+    calls = []
+    original = model._train_discriminator
+    model._train_discriminator = lambda steps, batch: calls.append(steps) or original(steps, batch)
+    model.learn(70)
+    assert calls == [2, 2]  # episodes 6 and 7 are past learning_starts=50: 10 SAC steps, 2 discriminator steps each
+    with pytest.raises(ValueError, match="discriminator_gradient_steps"):
+        SACSBD("MlpPolicy", "Pendulum-v1", discriminator_gradient_steps=0)

@@ -66,6 +66,9 @@ class Discriminator(nn.Module):
 
     def bonus(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
         """The diversity bonus before its coefficient: clamp(log q_phi(z|s)) - clamp(log p(z)), one per row."""
-        log_q = self.log_prob(states, z).clamp(-LOG_PROB_CLAMP, LOG_PROB_CLAMP)
-        log_p = prior_log_prob(z).clamp(-LOG_PROB_CLAMP, LOG_PROB_CLAMP)
-        return log_q - log_p
+        return bonus_from_log_q(self.log_prob(states, z), z)
+
+
+def bonus_from_log_q(log_q: th.Tensor, z: th.Tensor) -> th.Tensor:
+    """clamp(log q) - clamp(log p(z)), each clamped to [-20, 20] as the reference implementation does."""
+    return log_q.clamp(-LOG_PROB_CLAMP, LOG_PROB_CLAMP) - prior_log_prob(z).clamp(-LOG_PROB_CLAMP, LOG_PROB_CLAMP)
