@@ -123,20 +123,15 @@ class FrozenPrimitive:
         metadata: dict[str, Any] | None = None,
     ) -> FrozenPrimitive:
         """Build from a SACSBD policy state dict (the keys ``actor.latent_pi.*`` and ``actor.mu.*``)."""
-        hidden = sorted(
-            {int(key.split(".")[2]) for key in state_dict if key.startswith("actor.latent_pi.") and key.endswith(".weight")}
-        )
         if "actor.mu.weight" not in state_dict:
             raise ValueError("The policy state dict has no actor mean layer (actor.mu): not a SAC actor")
-        names = [f"actor.latent_pi.{i}" for i in hidden] + ["actor.mu"]
-        disc_hidden = sorted(
-            {int(key.split(".")[2]) for key in state_dict if key.startswith("discriminator.body.") and key.endswith(".weight")}
+        actor = _mlp_layers(state_dict, "actor.latent_pi", "actor.mu")
+        discriminator = (
+            _mlp_layers(state_dict, "discriminator.body", "discriminator.head")
+            if "discriminator.head.weight" in state_dict
+            else None
         )
-        disc_names = [f"discriminator.body.{i}" for i in disc_hidden] + ["discriminator.head"]
-        discriminator = _layers(state_dict, disc_names) if "discriminator.head.weight" in state_dict else None
-        return cls(
-            _layers(state_dict, names), observation_space, action_space, latent_dim, activation, metadata, discriminator
-        )
+        return cls(actor, observation_space, action_space, latent_dim, activation, metadata, discriminator)
 
     @classmethod
     def from_model(cls, model: SACSBD, metadata: dict[str, Any] | None = None) -> FrozenPrimitive:
@@ -221,7 +216,10 @@ def _as_float64(layers: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.nd
     return [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in layers]
 
 
-def _layers(state_dict: dict[str, th.Tensor], names: list[str]) -> list[tuple[np.ndarray, np.ndarray]]:
+def _mlp_layers(state_dict: dict[str, th.Tensor], body: str, head: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(W, b) of the linear layers of an ``nn.Sequential`` ``body`` (in order), then of the ``head`` layer."""
+    indices = sorted({int(key.split(".")[-2]) for key in state_dict if key.startswith(f"{body}.") and key.endswith(".weight")})
+    names = [f"{body}.{i}" for i in indices] + [head]
     return [(state_dict[f"{n}.weight"].cpu().numpy(), state_dict[f"{n}.bias"].cpu().numpy()) for n in names]
 
 
