@@ -31,6 +31,10 @@ def shipped_primitives() -> list[str]:
 
 def primitive_path(name: str) -> pathlib.Path:
     """Path of a shipped primitive's ``.npz``, checked against its manifest entry (file present, checksum equal)."""
+    return _checked(name)[0]
+
+
+def _checked(name: str) -> tuple[pathlib.Path, dict[str, Any]]:
     manifest = read_manifest()
     if name not in manifest:
         raise KeyError(f"No shipped primitive {name!r}; shipped: {sorted(manifest) or 'none'}")
@@ -39,7 +43,7 @@ def primitive_path(name: str) -> pathlib.Path:
         raise FileNotFoundError(f"Shipped primitive {name!r} is listed in the manifest but {path} is missing")
     if file_sha256(path) != manifest[name]["sha256"]:
         raise ValueError(f"{path} does not match its manifest entry (checksum differs): the file is corrupt or stale")
-    return path
+    return path, manifest[name]
 
 
 def load_primitive(name: str) -> FrozenPrimitive:
@@ -47,6 +51,7 @@ def load_primitive(name: str) -> FrozenPrimitive:
     Load a shipped primitive by name, e.g. ``"jaco/pick-right"`` (SBD) or ``"jaco/pick-right-div0"`` (diversity 0,
     the Modular baseline's). Its manifest entry is in ``primitive.metadata["manifest"]``.
     """
-    primitive = FrozenPrimitive.load(primitive_path(name))
-    primitive.metadata["manifest"] = read_manifest()[name]
+    path, entry = _checked(name)
+    primitive = FrozenPrimitive.load(path)
+    primitive.metadata["manifest"] = entry
     return primitive
