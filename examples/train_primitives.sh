@@ -1,35 +1,35 @@
 #!/usr/bin/env bash
-# Train the Jaco primitives of the paper with SAC-SBD through RL Zoo (hyperparams/sac_sbd.yml), two at a time with
-# one torch thread each, checkpointing every SAVE_FREQ steps. Runs land in $LOG/sac_sbd/<env>_<n>/.
+# Train the Jaco primitives with SAC-SBD through RL Zoo as the shipped ones were: hyperparams/sac_sbd_demos.yml (the
+# paper's settings plus scripted demonstrations and behavior cloning, see that file), two at a time with one torch
+# thread each, checkpointing every SAVE_FREQ steps. Runs land in $LOG/sac_sbd/<env>_<n>/.
 #
-#   STEPS=300000 LOG=runs/primitives bash examples/train_primitives.sh          # all eight, two streams
-#   bash examples/train_primitives.sh pick-right                                 # one of them
+#   LOG=runs/primitives bash examples/train_primitives.sh             # all eight, two streams
+#   STEPS=100000 bash examples/train_primitives.sh pick-right          # one of them, longer
+#   CONF=hyperparams/sac_sbd.yml bash examples/train_primitives.sh pick-right   # the paper's recipe, no demonstrations
 #
 # Names: pick-right, place-center, place-towards-arm, push-left (diversity as the paper) and the same with
-# "-div0" (diversity 0, the Modular baseline's primitives); pick-right-soft is pick-right with the block-stability
-# penalties 10x below the paper's (drift_coef = rotation_coef = 100, see docs/results.md for why).
-# Ship a finished run with `python -m sb3_sbd.ship`.
+# "-div0" (diversity 0, the Modular baseline's primitives). Ship a finished run with `python -m sb3_sbd.ship`.
 set -euo pipefail
-STEPS=${STEPS:-300000}
+CONF=${CONF:-hyperparams/sac_sbd_demos.yml}
+STEPS=${STEPS:-30000}
 LOG=${LOG:-runs/primitives}
 SAVE_FREQ=${SAVE_FREQ:-20000}
 SEED=${SEED:-0}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 
 train() {  # name
-  local name=$1 env coef_args=() env_args=()
+  local name=$1 env coef_args=()
   case ${name%-div0} in
     pick-right) env=JacoPick-v0 ;;  # arm="right" is the env's default
-    pick-right-soft) env=JacoPick-v0 env_args=(--env-kwargs drift_coef:100.0 rotation_coef:100.0) ;;
     place-center) env=JacoPlaceCenter-v0 ;;
     place-towards-arm) env=JacoPlaceTowardsArm-v0 ;;
     push-left) env=JacoPush-v0 ;;  # arm="left" is the env's default
-    *) echo "unknown primitive $name (pick-right[-soft], place-center, place-towards-arm, push-left[-div0])" >&2; return 2 ;;
+    *) echo "unknown primitive $name (pick-right, place-center, place-towards-arm, push-left[-div0])" >&2; return 2 ;;
   esac
   [[ $name == *-div0 ]] && coef_args=(--hyperparams diversity_coef:0.0)
   mkdir -p "$LOG"
-  rl_zoo3 train --algo sac_sbd --env "$env" -n "$STEPS" --seed "$SEED" -f "$LOG" --save-freq "$SAVE_FREQ" \
-    --eval-freq 20000 --eval-episodes 10 "${env_args[@]}" "${coef_args[@]}" > "$LOG/$name.log" 2>&1
+  rl_zoo3 train --algo sac_sbd --env "$env" -conf "$CONF" -n "$STEPS" --seed "$SEED" -f "$LOG" --save-freq "$SAVE_FREQ" \
+    --eval-freq 20000 --eval-episodes 10 "${coef_args[@]}" > "$LOG/$name.log" 2>&1
   echo "$name done ($(tail -n 1 "$LOG/$name.log"))"
 }
 

@@ -28,16 +28,26 @@ from sb3_sbd.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
 VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy", "dm-control")
 
 
-def run_facts(run_dir: pathlib.Path) -> dict[str, Any]:
-    """Env id, env kwargs, seed, model path and training time of an RL Zoo run folder."""
+def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str, Any]:
+    """
+    Env id, env kwargs, seed, model path, training time and demonstrations of an RL Zoo run folder.
+
+    :param run_dir: the run folder
+    :param checkpoint: a model file of the run other than its final one (e.g. ``rl_model_30000_steps.zip``)
+    """
     args_files = list(run_dir.glob("*/args.yml"))
     if len(args_files) != 1:
         raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
     args = dict(yaml.load(args_files[0].read_text(), Loader=yaml.UnsafeLoader))
     env_id = args["env"]
-    model = run_dir / f"{env_id}.zip"
+    model = run_dir / (checkpoint or f"{env_id}.zip")
     if not model.is_file():
+        if checkpoint:
+            found = sorted(path.name for path in run_dir.glob("*.zip"))
+            raise FileNotFoundError(f"{model} is missing; the run's checkpoints: {found}")
         raise FileNotFoundError(f"{model} is missing: the run has not finished (its checkpoints are rl_model_*.zip)")
+    config_file = args_files[0].parent / "config.yml"
+    config = dict(yaml.load(config_file.read_text(), Loader=yaml.UnsafeLoader)) if config_file.is_file() else {}
     monitors = sorted(run_dir.glob("*.monitor.csv"))
     seconds = float(pd.read_csv(monitors[0], skiprows=1)["t"].iloc[-1]) if monitors else None
     return {
@@ -46,13 +56,29 @@ def run_facts(run_dir: pathlib.Path) -> dict[str, Any]:
         "seed": args.get("seed"),
         "model": model,
         "seconds": seconds,
+        "demonstrations": _demonstrations(config),
     }
 
 
-def ship(run_dir: pathlib.Path, name: str, episodes: int, seed: int, out_dir: pathlib.Path | None = None) -> dict[str, Any]:
-    """Evaluate the run's final model, write the primitive file and its manifest entry; return the entry."""
+def _demonstrations(config: dict[str, Any]) -> dict[str, Any] | None:
+    """The DemonstrationCallback settings of a run's RL Zoo hyperparameters (None if it had none)."""
+    for callback in config.get("callback") or []:
+        if isinstance(callback, dict) and "sb3_sbd.demonstrations.DemonstrationCallback" in callback:
+            return dict(callback["sb3_sbd.demonstrations.DemonstrationCallback"])
+    return None
+
+
+def ship(
+    run_dir: pathlib.Path,
+    name: str,
+    episodes: int,
+    seed: int,
+    out_dir: pathlib.Path | None = None,
+    checkpoint: str | None = None,
+) -> dict[str, Any]:
+    """Evaluate the run's final model (or ``checkpoint``), write the primitive file and its manifest entry; return it."""
     out_dir = out_dir or PRIMITIVES_DIR
-    facts = run_facts(run_dir)
+    facts = run_facts(run_dir, checkpoint)
     model = SACSBD.load(facts["model"], device="cpu")
     env = Monitor(gym.make(facts["env_id"], **facts["env_kwargs"]))
     env.reset(seed=seed)
@@ -70,7 +96,10 @@ def ship(run_dir: pathlib.Path, name: str, episodes: int, seed: int, out_dir: pa
         "diversity_coef": model.diversity_coef,
         "latent_dim": model.latent_dim,
         "steps": model.num_timesteps,
+        "checkpoint": facts["model"].name,
         "seed": facts["seed"],
+        "learning_rate": float(model.lr_schedule(1.0)),
+        "demonstrations": facts["demonstrations"],
         "training_time_s": facts["seconds"],
         "success_rate": result.mean,
         "success_std": result.std,
@@ -91,9 +120,10 @@ def main() -> None:
     parser.add_argument("--name", required=True, help="primitive name, e.g. jaco/pick-right or jaco/pick-right-div0")
     parser.add_argument("--episodes", type=int, default=100, help="deterministic evaluation episodes (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env and of the z draws")
+    parser.add_argument("--checkpoint", help="a model file of the run to ship instead of the final one")
     parser.add_argument("--out", type=pathlib.Path, default=PRIMITIVES_DIR, help="folder of primitives and manifest")
     args = parser.parse_args()
-    entry = ship(args.run_dir, args.name, args.episodes, args.seed, args.out)
+    entry = ship(args.run_dir, args.name, args.episodes, args.seed, args.out, args.checkpoint)
     print(f"{args.name}: success {entry['success_rate']:.3f} over {entry['eval_episodes']} episodes, {entry['steps']} steps")
 
 

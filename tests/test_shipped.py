@@ -52,6 +52,18 @@ def test_ship_writes_file_and_manifest(zoo_run, tmp_path, monkeypatch):
         shipped.load_primitive("jaco/fly")
 
 
+def test_ship_a_checkpoint_and_record_the_demonstrations(zoo_run, tmp_path):
+    model = sb3_sbd.SACSBD.load(zoo_run / "JacoPick-v0.zip")
+    model.save(zoo_run / "rl_model_100_steps.zip")
+    demos = {"controller": "sb3_sbd.envs.jaco.scripted.ScriptedPick", "episodes": 200, "bc_anchor_steps": 50}
+    config = [["callback", [{"sb3_sbd.demonstrations.DemonstrationCallback": demos}]], ["learning_rate", 3e-5]]
+    (zoo_run / "JacoPick-v0" / "config.yml").write_text(yaml.dump(config))
+    entry = ship(zoo_run, "jaco/x", episodes=1, seed=0, out_dir=tmp_path, checkpoint="rl_model_100_steps.zip")
+    assert entry["checkpoint"] == "rl_model_100_steps.zip" and entry["demonstrations"] == demos
+    with pytest.raises(FileNotFoundError, match=r"rl_model_9_steps\.zip is missing; the run's checkpoints"):
+        ship(zoo_run, "jaco/x", episodes=1, seed=0, out_dir=tmp_path, checkpoint="rl_model_9_steps.zip")
+
+
 def test_unfinished_run_says_so(zoo_run):
     (zoo_run / "JacoPick-v0.zip").unlink()
     with pytest.raises(FileNotFoundError, match="not finished"):
@@ -84,8 +96,21 @@ def test_every_shipped_primitive_loads_and_fits_its_env(name):
 PAPER_PRIMITIVES = ("jaco/pick-right", "jaco/place-center", "jaco/place-towards-arm", "jaco/push-left")
 
 
-def test_the_jaco_primitives_are_shipped():
-    assert set(PAPER_PRIMITIVES) <= set(SHIPPED)
+def test_the_jaco_primitives_and_their_diversity_0_twins_are_shipped():
+    manifest = shipped.read_manifest()
+    for name in PAPER_PRIMITIVES:
+        assert manifest[name]["diversity_coef"] == (0.01 if "pick" in name else 0.1), name
+        twin = manifest[f"{name}-div0"]
+        assert twin["diversity_coef"] == 0.0 and twin["env_id"] == manifest[name]["env_id"], name
+        assert twin["demonstrations"] == manifest[name]["demonstrations"], "twins share the recipe but diversity"
+
+
+def test_the_modular_configs_name_shipped_primitives():
+    from sb3_sbd.methods import hyperparams, primitive_available, primitive_paths
+
+    for method in ("modular", "modular-sbd"):
+        for task in ("JacoPickPushPlace-v0", "JacoBarMoving-v0"):
+            assert all(primitive_available(p) for p in primitive_paths(hyperparams(method, task))), (method, task)
 
 
 def test_shipped_primitives_compose_on_pick_push_place():

@@ -1,0 +1,83 @@
+"""
+Which stage of a composed Jaco task fails: run a trained meta policy (an RL Zoo run of `python -m sb3_sbd.methods
+train modular-sbd|modular <task>`) deterministically and print, over the episodes, how often each stage was reached
+and what the arms did. Pick-Push-Place: block lifted 5 cm, container pushed within 4 cm of its destination, block
+over the container (xy within 4 cm) at the end, success; Bar-Moving: bar lifted 7 cm, moved within 4 cm of the
+target in xy, success. Both: episodes with arm-arm contact, the share of steps each agent spent in each skill.
+
+    python examples/composed_stages.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 --episodes 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+
+import gymnasium as gym
+import numpy as np
+import yaml
+from rl_zoo3.utils import get_wrapper_class
+from stable_baselines3 import PPO
+
+import sb3_sbd  # noqa: F401  (registers the envs)
+from sb3_sbd.envs.jaco import scene
+
+
+def episode_facts(model: PPO, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
+    core = env.unwrapped
+    obs, _ = env.reset(seed=seed)
+    ppp = hasattr(core, "destination")
+    obj = core.data.xpos[core.model.body("block" if ppp else "bar").id]
+    container = core.data.xpos[core.model.body("container").id] if ppp else None
+    lift, contact, skills, done, info = 0.0, False, [], False, {}
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+        lift = max(lift, float(obj[2]) - scene.REST_HEIGHT["block" if ppp else "bar"])
+        contact = contact or bool(info.get("arm_contact", False))
+        skills.append(info["skills"])
+    if ppp:
+        assert container is not None
+        facts = {
+            "lifted 5 cm": lift > 0.05,
+            "container within 4 cm": math.dist(container[:2], core.destination[:2]) < 0.04,
+            "block over container": math.dist(obj[:2], container[:2]) < 0.04,
+        }
+    else:
+        facts = {"lifted 7 cm": lift >= 0.07, "moved within 4 cm": math.dist(obj[:2], core.target[:2]) < 0.04}
+    facts |= {"arm-arm contact": contact, "success": bool(info["is_success"])}
+    return facts, np.array(skills)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder of a meta policy")
+    parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=7000)
+    args = parser.parse_args()
+    (args_file,) = args.run_dir.glob("*/args.yml")
+    env_id = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)["env"]
+    config = dict(yaml.load((args_file.parent / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    env = get_wrapper_class(config)(gym.make(env_id))
+    model = PPO.load(args.run_dir / (args.model or f"{env_id}.zip"), device="cpu")
+    rows, skills = [], []
+    for episode in range(args.episodes):
+        facts, used = episode_facts(model, env, args.seed + episode)
+        rows.append(facts)
+        skills.append(used)
+    print(f"{env_id}, {args.run_dir}, {args.episodes} deterministic episodes")
+    print("| " + " | ".join(rows[0]) + " |")
+    print("| " + " | ".join("---" for _ in rows[0]) + " |")
+    print("| " + " | ".join(f"{np.mean([row[key] for row in rows]):.2f}" for key in rows[0]) + " |")
+    steps = np.concatenate(skills)
+    hierarchical = env.get_wrapper_attr("skill_names")
+    for agent, names in enumerate(hierarchical):
+        shares = ", ".join(f"{name} {np.mean(steps[:, agent] == k):.2f}" for k, name in enumerate(names))
+        print(f"agent {agent}: {shares}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,73 @@
+"""
+Film a successful composed episode of a trained meta policy (an RL Zoo run of `python -m sb3_sbd.methods train
+modular-sbd|modular <task>`): deterministic episodes from seeds ``--seed``, ``--seed + 1``, ... are run without
+rendering until one succeeds, then that episode is replayed (same seed, deterministic, so the same episode) with
+offscreen rendering at every env step and written as an mp4.
+
+    MUJOCO_GL=egl python examples/record_success.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 \
+        --out docs/video/JacoPickPushPlace-v0_Modular-SBD.mp4
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+from collections.abc import Callable
+
+import gymnasium as gym
+import imageio
+import yaml
+from rl_zoo3.utils import get_wrapper_class
+from stable_baselines3 import PPO
+
+import sb3_sbd  # noqa: F401  (registers the envs)
+
+
+def run_episode(model: PPO, make: Callable[[], gym.Env], seed: int) -> tuple[bool, gym.Env]:
+    env = make()
+    obs, _ = env.reset(seed=seed)
+    done, info = False, {}
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    return bool(info.get("is_success", False)), env
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder of a meta policy")
+    parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
+    parser.add_argument("--out", type=pathlib.Path, required=True, help="mp4 to write")
+    parser.add_argument("--seed", type=int, default=5000, help="seed of the first episode tried")
+    parser.add_argument("--tries", type=int, default=100, help="episodes tried before giving up")
+    args = parser.parse_args()
+    (args_file,) = args.run_dir.glob("*/args.yml")
+    env_id = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)["env"]
+    config = dict(yaml.load((args_file.parent / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    wrapper = get_wrapper_class(config)
+    model = PPO.load(args.run_dir / (args.model or f"{env_id}.zip"), device="cpu")
+
+    for seed in range(args.seed, args.seed + args.tries):
+        success, _ = run_episode(model, lambda: wrapper(gym.make(env_id)), seed)
+        if success:
+            break
+    else:
+        raise SystemExit(f"No success in {args.tries} deterministic episodes (seeds {args.seed}-{seed}): nothing to film")
+    frames_env: gym.wrappers.RenderCollection | None = None
+
+    def make_filmed() -> gym.Env:
+        nonlocal frames_env
+        frames_env = gym.wrappers.RenderCollection(gym.make(env_id, render_mode="rgb_array"))
+        return wrapper(frames_env)
+
+    replayed, _ = run_episode(model, make_filmed, seed)
+    assert frames_env is not None
+    frames = frames_env.render()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimsave(args.out, frames, fps=frames_env.unwrapped.metadata.get("render_fps", 30))  # type: ignore[arg-type]
+    print(f"{env_id}: seed {seed} succeeded (replay success: {replayed}); wrote {args.out} ({len(frames)} frames)")
+
+
+if __name__ == "__main__":
+    main()

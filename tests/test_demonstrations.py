@@ -1,0 +1,128 @@
+"""DemonstrationCallback: scripted episodes land in the replay buffer as the learner's own collection would."""
+
+import pathlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3 import PPO, SAC
+
+from sb3_sbd import SACSBD
+from sb3_sbd.demonstrations import DemonstrationCallback, resolve_controller
+from sb3_sbd.envs.jaco.scripted import ScriptedPick
+
+PICK = "sb3_sbd.envs.jaco.scripted.ScriptedPick"
+
+
+def test_scripted_pick_episodes_fill_the_buffer_with_z_and_successes():
+    model = SACSBD("MlpPolicy", "JacoPick-v0", diversity_coef=0.01, learning_starts=10_000, seed=0)
+    callback = DemonstrationCallback(PICK, episodes=2, noise_std=0.2)
+    model.learn(50, callback=callback)
+    assert model.num_timesteps == 50, "demonstration steps do not count as the learner's own"
+    assert callback.steps == 200 and model.replay_buffer.size() == 250
+    assert callback.successes == [True, True]
+    assert model.logger.name_to_value["demo/success_rate"] == 1.0
+    obs = model.replay_buffer.observations[:200, 0]
+    assert obs.shape[-1] == 44 + 5
+    for episode in (obs[:100], obs[100:]):  # z is fixed within an episode and differs between episodes
+        assert np.allclose(episode[:, -5:], episode[0, -5:])
+    assert not np.allclose(obs[0, -5:], obs[100, -5:])
+    assert model.replay_buffer.timeouts[99, 0] == 1, "a time-limit end is stored as a truncation"
+    assert model.replay_buffer.rewards[:200].max() > 100, "the demonstrations reach the hold reward"
+
+
+def test_resumed_run_is_not_seeded_twice():
+    model = SAC("MlpPolicy", "Pendulum-v1", learning_starts=1000, seed=0)
+    model.learn(30)
+    callback = DemonstrationCallback(lambda env: lambda obs: np.zeros(1), episodes=1)
+    model.learn(30, callback=callback, reset_num_timesteps=False)
+    assert callback.steps == 0 and model.replay_buffer.size() == 60
+
+
+def test_any_off_policy_algorithm_with_a_controller_factory():
+    model = SAC("MlpPolicy", "Pendulum-v1", learning_starts=1000, seed=0)
+    callback = DemonstrationCallback(lambda env: lambda obs: np.ones(1), episodes=1)
+    callback.controller_factory = _with_reset(callback.controller_factory)
+    model.learn(10, callback=callback)
+    assert callback.steps == 200 and np.allclose(model.replay_buffer.actions[:200], 0.5), "actions stored scaled"
+
+
+@pytest.mark.parametrize("ent_coef", ["auto", 0.05])
+def test_behavior_cloning_makes_the_actor_act_like_the_controller(ent_coef):
+    def policy(obs):
+        return np.array([0.5 * obs[0] + 0.2 * obs[2]])
+
+    model = SACSBD("MlpPolicy", "Pendulum-v1", learning_starts=10_000, ent_coef=ent_coef, seed=0)
+    callback = DemonstrationCallback(_with_reset(lambda env: policy), episodes=3, bc_steps=800)
+    model.learn(1, callback=callback)
+    assert model.logger.name_to_value["demo/bc_mse"] < 0.01
+    visited = model.replay_buffer.observations[:600:10, 0]  # the demonstrations' states, with their z
+    acted = model.actor(model.policy.obs_to_tensor(visited)[0], deterministic=True).detach().numpy()
+    error = np.abs(model.policy.unscale_action(acted)[:, 0] - [policy(o)[0] for o in visited])
+    assert error.mean() < 0.1
+    assert np.isfinite(model.logger.name_to_value["demo/critic_loss"])
+
+
+def test_anchor_steps_pull_the_actor_back_after_sac_updates():
+    def policy(obs):
+        return np.array([0.5 * obs[0] + 0.2 * obs[2]])
+
+    def error_of(model):
+        visited = model.replay_buffer.observations[:600:10, 0]
+        acted = model.actor(model.policy.obs_to_tensor(visited)[0], deterministic=True).detach().numpy()
+        return np.abs(model.policy.unscale_action(acted)[:, 0] - [policy(o)[0] for o in visited]).mean()
+
+    errors = []
+    for anchor in (0, 300):
+        model = SACSBD(
+            "MlpPolicy",
+            "Pendulum-v1",
+            learning_starts=0,
+            learning_rate=1e-3,
+            train_freq=(1, "episode"),
+            gradient_steps=100,
+            seed=0,
+        )
+        callback = DemonstrationCallback(_with_reset(lambda env: policy), episodes=3, bc_steps=800, bc_anchor_steps=anchor)
+        model.learn(600, callback=callback)
+        errors.append(error_of(model))
+    assert errors[1] < 0.5 * errors[0], errors
+
+
+def test_cloning_needs_a_squashed_gaussian_actor():
+    from stable_baselines3 import TD3
+
+    with pytest.raises(TypeError, match=r"bc_steps needs SAC \(or a subclass such as SACSBD\), got TD3"):
+        TD3("MlpPolicy", "Pendulum-v1").learn(1, callback=DemonstrationCallback(PICK, bc_steps=10))
+
+
+def _with_reset(factory):
+    def make(env):
+        act = factory(env)
+        controller = type("Controller", (), {"__call__": lambda self, obs: act(obs), "reset": lambda self: None})
+        return controller()
+
+    return make
+
+
+def test_bad_controller_and_algorithm_are_named():
+    assert resolve_controller(PICK) is ScriptedPick
+    with pytest.raises(ValueError, match=r"Unknown controller 'sb3_sbd\.nope\.Pick'"):
+        DemonstrationCallback("sb3_sbd.nope.Pick")
+    with pytest.raises(ValueError, match="episodes must be at least 1"):
+        DemonstrationCallback(PICK, episodes=0)
+    with pytest.raises(TypeError, match="needs an off-policy algorithm, got PPO"):
+        PPO("MlpPolicy", "Pendulum-v1", n_steps=64).learn(64, callback=DemonstrationCallback(PICK))
+
+
+def test_the_shipped_recipe_names_a_working_controller_for_every_primitive():
+    config = yaml.safe_load((pathlib.Path(__file__).parents[1] / "hyperparams" / "sac_sbd_demos.yml").read_text())
+    for env_id in ("JacoPick-v0", "JacoPush-v0", "JacoPlaceCenter-v0", "JacoPlaceTowardsArm-v0"):
+        (callback,) = config[env_id]["callback"]
+        kwargs = callback["sb3_sbd.demonstrations.DemonstrationCallback"]
+        env = gym.make(env_id)
+        controller = resolve_controller(kwargs["controller"])(env)
+        obs, _ = env.reset(seed=0)
+        assert env.action_space.contains(controller(obs).astype(np.float32)), env_id
+        assert config[env_id]["learning_starts"] == 0 and kwargs["bc_anchor_steps"] > 0
