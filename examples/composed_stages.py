@@ -16,12 +16,11 @@ import pathlib
 
 import gymnasium as gym
 import numpy as np
-import yaml
-from rl_zoo3.utils import get_wrapper_class
 from stable_baselines3 import PPO
 
 import sb3_sbd  # noqa: F401  (registers the envs)
 from sb3_sbd.envs.jaco import scene
+from sb3_sbd.methods import load_meta_run
 
 
 def episode_facts(model: PPO, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
@@ -58,11 +57,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=7000)
     args = parser.parse_args()
-    (args_file,) = args.run_dir.glob("*/args.yml")
-    env_id = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)["env"]
-    config = dict(yaml.load((args_file.parent / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
-    env = get_wrapper_class(config)(gym.make(env_id))
-    model = PPO.load(args.run_dir / (args.model or f"{env_id}.zip"), device="cpu")
+    env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
+    env = wrapper(gym.make(env_id))
     rows, skills = [], []
     for episode in range(args.episodes):
         facts, used = episode_facts(model, env, args.seed + episode)

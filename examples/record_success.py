@@ -16,11 +16,10 @@ from collections.abc import Callable
 
 import gymnasium as gym
 import imageio
-import yaml
-from rl_zoo3.utils import get_wrapper_class
 from stable_baselines3 import PPO
 
 import sb3_sbd  # noqa: F401  (registers the envs)
+from sb3_sbd.methods import load_meta_run
 
 
 def run_episode(model: PPO, make: Callable[[], gym.Env], seed: int) -> tuple[bool, gym.Env]:
@@ -42,11 +41,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=5000, help="seed of the first episode tried")
     parser.add_argument("--tries", type=int, default=100, help="episodes tried before giving up")
     args = parser.parse_args()
-    (args_file,) = args.run_dir.glob("*/args.yml")
-    env_id = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)["env"]
-    config = dict(yaml.load((args_file.parent / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
-    wrapper = get_wrapper_class(config)
-    model = PPO.load(args.run_dir / (args.model or f"{env_id}.zip"), device="cpu")
+    env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
 
     for seed in range(args.seed, args.seed + args.tries):
         success, _ = run_episode(model, lambda: wrapper(gym.make(env_id)), seed)

@@ -19,14 +19,18 @@ import argparse
 import pathlib
 import shlex
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from sb3_sbd.shipped import shipped_primitives
 from sb3_sbd.zoo import hyperparams_dir, register_algos
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+    from stable_baselines3 import PPO
 
 #: The paper's composite tasks, in the order of its Table 1.
 TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
@@ -219,6 +223,32 @@ def train_argv(
     argv += ["-f", str(pathlib.Path(log_folder) / method), "--seed", str(seed)]
     argv += ["--eval-episodes", str(eval_episodes), "--eval-freq", str(max(1, steps // max(1, n_evals)))]
     return [*argv, "-n", str(steps)] if n_timesteps else argv
+
+
+def load_meta_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> tuple[str, Callable[[gym.Env], gym.Env], PPO]:
+    """
+    The env id, the env wrapper (from the run's own RL Zoo config) and the trained PPO meta policy of a finished
+    run of a modular method, e.g. ``logs/modular-sbd/ppo/JacoPickPushPlace-v0_1``.
+
+    :param run_dir: the run folder
+    :param model_file: a model file of the run other than its final ``<env>.zip`` (e.g. ``best_model.zip``)
+    """
+    from rl_zoo3.utils import get_wrapper_class
+    from stable_baselines3 import PPO
+
+    run_dir = pathlib.Path(run_dir)
+    args_files = list(run_dir.glob("*/args.yml"))
+    if len(args_files) != 1:
+        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
+    env_id = yaml.load(args_files[0].read_text(), Loader=yaml.UnsafeLoader)["env"]
+    config = dict(yaml.load((args_files[0].parent / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    model_path = run_dir / (model_file or f"{env_id}.zip")
+    if not model_path.is_file():
+        raise FileNotFoundError(f"{model_path} is missing; the run's models: {sorted(p.name for p in run_dir.glob('*.zip'))}")
+    wrapper = get_wrapper_class(config)
+    if wrapper is None:
+        raise ValueError(f"{run_dir} is not a run of a modular method: its config has no env_wrapper")
+    return env_id, wrapper, PPO.load(model_path, device="cpu")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import pathlib
 import shutil
+import subprocess
+import sys
 from collections.abc import Iterator
 
 import gymnasium as gym
@@ -16,7 +18,7 @@ from toy_envs import TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, methods, shipped
 from sb3_sbd.joint import JointSBD
-from sb3_sbd.methods import METHODS, TASKS, hyperparams, main, primitive_paths
+from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
 from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH
 
@@ -271,6 +273,16 @@ def check_run(method: str, task: str, run: pathlib.Path) -> None:
     model = cls.load(run / f"{task}.zip")
     if method.startswith("modular"):
         assert model.observation_space.shape == gym.make(task).observation_space.shape
+        env_id, wrapper, meta = load_meta_run(run)  # what the examples that replay a run use
+        env = wrapper(gym.make(env_id))
+        obs, _ = env.reset(seed=0)
+        assert env_id == task and env.action_space.contains(meta.predict(obs, deterministic=True)[0])
+        with pytest.raises(FileNotFoundError, match="the run's models"):
+            load_meta_run(run, "nope.zip")
+        if task.startswith("Jaco"):
+            script = pathlib.Path(__file__).parents[1] / "examples" / "composed_stages.py"
+            out = subprocess.run([sys.executable, str(script), str(run), "--episodes", "1"], capture_output=True, text=True)
+            assert out.returncode == 0 and "| success |" in out.stdout and "agent 1:" in out.stdout, out.stderr[-2000:]
         return
     env = gym.make(task)
     obs, _ = env.reset(seed=0)

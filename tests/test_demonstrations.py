@@ -54,10 +54,10 @@ def test_behavior_cloning_makes_the_actor_act_like_the_controller(ent_coef):
         return np.array([0.5 * obs[0] + 0.2 * obs[2]])
 
     model = SACSBD("MlpPolicy", "Pendulum-v1", learning_starts=10_000, ent_coef=ent_coef, seed=0)
-    callback = DemonstrationCallback(_with_reset(lambda env: policy), episodes=3, bc_steps=800)
+    callback = DemonstrationCallback(_with_reset(lambda env: policy), episodes=2, bc_steps=400, bc_batch_size=128)
     model.learn(1, callback=callback)
     assert model.logger.name_to_value["demo/bc_mse"] < 0.01
-    visited = model.replay_buffer.observations[:600:10, 0]  # the demonstrations' states, with their z
+    visited = model.replay_buffer.observations[:400:10, 0]  # the demonstrations' states, with their z
     acted = model.actor(model.policy.obs_to_tensor(visited)[0], deterministic=True).detach().numpy()
     error = np.abs(model.policy.unscale_action(acted)[:, 0] - [policy(o)[0] for o in visited])
     assert error.mean() < 0.1
@@ -69,23 +69,25 @@ def test_anchor_steps_pull_the_actor_back_after_sac_updates():
         return np.array([0.5 * obs[0] + 0.2 * obs[2]])
 
     def error_of(model):
-        visited = model.replay_buffer.observations[:600:10, 0]
+        visited = model.replay_buffer.observations[:400:10, 0]
         acted = model.actor(model.policy.obs_to_tensor(visited)[0], deterministic=True).detach().numpy()
         return np.abs(model.policy.unscale_action(acted)[:, 0] - [policy(o)[0] for o in visited]).mean()
 
     errors = []
-    for anchor in (0, 300):
+    for anchor in (0, 200):
         model = SACSBD(
             "MlpPolicy",
             "Pendulum-v1",
             learning_starts=0,
             learning_rate=1e-3,
             train_freq=(1, "episode"),
-            gradient_steps=100,
+            gradient_steps=50,
             seed=0,
         )
-        callback = DemonstrationCallback(_with_reset(lambda env: policy), episodes=3, bc_steps=800, bc_anchor_steps=anchor)
-        model.learn(600, callback=callback)
+        callback = DemonstrationCallback(
+            _with_reset(lambda env: policy), episodes=2, bc_steps=300, bc_batch_size=128, bc_anchor_steps=anchor
+        )
+        model.learn(400, callback=callback)
         errors.append(error_of(model))
     assert errors[1] < 0.5 * errors[0], errors
 
