@@ -1,9 +1,11 @@
 """
 Show that the behavior embedding z changes what a shipped primitive does: for a handful of z, run the primitive
 from the same start states, plot the hand trajectories (the SBD primitive beside its diversity-0 twin where that is
-shipped) and print the spread of final hand and object positions across z against the spread across start states.
+shipped) and print the spread of final hand and object positions across z against the spread across start states,
+and the success rate of those episodes. A name is a shipped primitive or the model zip of an RL Zoo run.
 
     python examples/plot_diversity.py --names jaco/pick-right jaco/push-left --out docs/img
+    python examples/plot_diversity.py --names logs/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
 """
 
 from __future__ import annotations
@@ -20,29 +22,35 @@ import numpy as np
 
 import sb3_sbd
 from sb3_sbd.callbacks import mean_pairwise_distance
+from sb3_sbd.ship import run_facts
 
 # Per-agent observation layout of the Jaco envs (docs/envs_jaco.md): arm 18, hand 13 (position first), object 13.
 HAND, OBJECT = slice(18, 21), slice(31, 34)
 
 
-def trajectories(name: str, latents: np.ndarray, seeds: list[int]) -> np.ndarray:
-    """Observations of every step, shape (n_latents, n_seeds, steps + 1, obs_dim); an episode ending early is padded."""
-    primitive = sb3_sbd.load_primitive(name)
-    entry = primitive.metadata["manifest"]
+def trajectories(name: str, latents: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, float]:
+    """
+    Observations of every step, shape (n_latents, n_seeds, steps + 1, obs_dim) (an episode ending early is padded),
+    and the success rate of the episodes.
+    """
+    primitive = sb3_sbd.as_primitive(name)
+    entry = primitive.metadata.get("manifest") or run_facts(pathlib.Path(name).parent)
     env = gym.make(entry["env_id"], **entry["env_kwargs"])
     limit = env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 100
     out = np.zeros((len(latents), len(seeds), limit + 1, primitive.obs_dim))
+    successes = []
     for i, z in enumerate(latents):
         for j, seed in enumerate(seeds):
             obs, _ = env.reset(seed=seed)
             out[i, j, 0] = obs
             for t in range(1, limit + 1):
-                obs, _, terminated, truncated, _ = env.step(primitive.act(obs, z))
+                obs, _, terminated, truncated, info = env.step(primitive.act(obs, z))
                 out[i, j, t] = obs
                 if terminated or truncated:
                     out[i, j, t:] = obs
                     break
-    return out
+            successes.append(bool(info["is_success"]))
+    return out, float(np.mean(successes))
 
 
 def spreads(obs: np.ndarray, part: slice) -> tuple[float, float]:
@@ -61,17 +69,18 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     latents = np.random.default_rng(0).standard_normal((args.latents, 5))
     seeds = list(range(args.seeds))
-    print("| primitive | hand spread across z (m) | across starts (m) | object spread across z (m) | across starts (m) |")
-    print("| --- | --- | --- | --- | --- |")
+    columns = ("primitive", "hand spread across z (m)", "across starts (m)", "object spread across z (m)", "across starts (m)")
+    print("| " + " | ".join((*columns, "success")) + " |")
+    print("| --- | --- | --- | --- | --- | --- |")
     shipped = sb3_sbd.shipped_primitives()
     for name in args.names:
         variants = [v for v in (name, f"{name}-div0") if v in shipped]  # the diversity-0 twin, where it is shipped
         fig, axes = plt.subplots(1, len(variants), figsize=(4.5 * len(variants), 4), sharex=True, sharey=True, squeeze=False)
         for ax, variant in zip(axes[0], variants, strict=True):
-            obs = trajectories(variant, latents, seeds)
+            obs, success = trajectories(variant, latents, seeds)
             hand, hand_within = spreads(obs, HAND)
             obj, obj_within = spreads(obs, OBJECT)
-            print(f"| {variant} | {hand:.3f} | {hand_within:.3f} | {obj:.3f} | {obj_within:.3f} |")
+            print(f"| {variant} | {hand:.3f} | {hand_within:.3f} | {obj:.3f} | {obj_within:.3f} | {success:.2f} |")
             for i in range(len(latents)):
                 color = plt.cm.viridis(i / max(len(latents) - 1, 1))
                 ax.plot(obs[i, 0, :, HAND.start], obs[i, 0, :, HAND.start + 2], color=color, label=f"z{i}")
@@ -81,7 +90,8 @@ def main() -> None:
         axes[0, 0].set_ylabel("hand height relative to arm base (m)")
         axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
-        path = args.out / f"diversity_{name.replace('/', '_')}.png"
+        stem = name if name in shipped else pathlib.Path(name).parent.name  # a run's folder name
+        path = args.out / f"diversity_{stem.replace('/', '_')}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         print(f"<!-- wrote {path} -->")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Train the Jaco primitives with SAC-SBD through RL Zoo as the shipped ones were: hyperparams/sac_sbd_demos.yml (the
 # paper's settings plus scripted demonstrations and behavior cloning, see that file), two at a time with one torch
-# thread each, checkpointing every SAVE_FREQ steps. Runs land in $LOG/sac_sbd/<env>_<n>/.
+# thread each, checkpointing every SAVE_FREQ steps. Runs land in $LOG/<name>/sac_sbd/<env>_<n>/ (one folder per name:
+# two runs of one env started at the same moment into one folder would race for the same RL Zoo experiment id).
 #
 #   LOG=runs/primitives bash examples/train_primitives.sh             # all eight, two streams
 #   STEPS=100000 bash examples/train_primitives.sh pick-right          # one of them, longer
@@ -28,7 +29,7 @@ train() {  # name
   esac
   [[ $name == *-div0 ]] && coef_args=(--hyperparams diversity_coef:0.0)
   mkdir -p "$LOG"
-  rl_zoo3 train --algo sac_sbd --env "$env" -conf "$CONF" -n "$STEPS" --seed "$SEED" -f "$LOG" --save-freq "$SAVE_FREQ" \
+  rl_zoo3 train --algo sac_sbd --env "$env" -conf "$CONF" -n "$STEPS" --seed "$SEED" -f "$LOG/$name" --save-freq "$SAVE_FREQ" \
     --eval-freq 20000 --eval-episodes 10 "${coef_args[@]}" > "$LOG/$name.log" 2>&1
   echo "$name done ($(tail -n 1 "$LOG/$name.log"))"
 }

@@ -176,7 +176,7 @@ def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -
         if path.startswith("jaco/"):  # a shipped primitive's name: trained by the script, then shipped
             lines.append(
                 f"  {path}: bash examples/train_primitives.sh {path.removeprefix('jaco/')}, then "
-                f"python -m sb3_sbd.ship runs/primitives/sac_sbd/<Env>_<n> --name {path}"
+                f"python -m sb3_sbd.ship runs/primitives/{path.removeprefix('jaco/')}/sac_sbd/<Env>_1 --name {path}"
             )
         else:
             lines.append(f"  {path}: train a SACSBD primitive for this agent and save it there")

@@ -337,4 +337,4 @@ def test_missing_shipped_primitive_says_how_to_make_it():
 
     message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/fly-div0"])
     assert "bash examples/train_primitives.sh fly-div0" in message
-    assert "python -m sb3_sbd.ship" in message and "--name jaco/fly-div0" in message
+    assert "python -m sb3_sbd.ship runs/primitives/fly-div0/sac_sbd/" in message and "--name jaco/fly-div0" in message
