@@ -74,7 +74,7 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- | --- |")
     shipped = sb3_sbd.shipped_primitives()
     for name in args.names:
-        variants = [v for v in (name, f"{name}-div0") if v in shipped]  # the diversity-0 twin, where it is shipped
+        variants = [name, *(twin for twin in (f"{name}-div0",) if twin in shipped)]  # the diversity-0 twin, if shipped
         fig, axes = plt.subplots(1, len(variants), figsize=(4.5 * len(variants), 4), sharex=True, sharey=True, squeeze=False)
         for ax, variant in zip(axes[0], variants, strict=True):
             obs, success = trajectories(variant, latents, seeds)
