@@ -1,4 +1,4 @@
-"""Seeding an off-policy learner's replay buffer with episodes of a scripted controller."""
+"""Scripted demonstrations for off-policy learners: replay-buffer seeding, behavior cloning and anchoring."""
 
 from __future__ import annotations
 
@@ -44,17 +44,18 @@ class DemonstrationCallback(BaseCallback):
     from its first update. Demonstration steps do not count towards ``num_timesteps``.
 
     With ``bc_steps > 0`` the actor is then pretrained by behavior cloning on the demonstrations (the mean action by
-    least squares, the spread by likelihood around it), and the critics are then fitted to the cloned policy on the
-    same transitions (SAC's critic loss, actor fixed), all before the first rollout. Online training then starts
-    from a policy that already does the task and from critics that know what it is worth; without the critic
-    warm-up the first actor updates against random critics undo the cloning within a few episodes. SAC and its
-    subclasses only (SACSBD). Set ``learning_starts`` low: SB3 acts uniformly at random
-    before it, which would bury the cloned policy's own experience.
+    least squares, the spread by likelihood around it), and the critics are fitted to the cloned policy on the same
+    transitions (SAC's critic loss, actor fixed), all before the first rollout. Online training then starts from a
+    policy that already does the task and from critics that know what it is worth; without the critic warm-up the
+    first actor updates against random critics undo the cloning within a few episodes. Cloning needs SAC or a
+    subclass (SACSBD). Set ``learning_starts`` low: SB3 acts uniformly at random before it, which would bury the
+    cloned policy's own experience.
 
     Used for primitives whose reward rarely pays off under random exploration (JacoPick's lift). A controller is
-    built per env with ``controller(env)`` and called with the learner's observation; it needs ``reset()`` when its episode
-    ends (see :mod:`sb3_sbd.envs.jaco.scripted`). Skipped when the replay buffer already holds transitions (a
-    resumed run).
+    built per env with ``controller(env)`` and called with the learner's observation; it needs ``reset()`` when its
+    episode ends (see :mod:`sb3_sbd.envs.jaco.scripted`). A resumed run (the replay buffer already holds
+    transitions) is not cloned again; it is seeded again only when it anchors, since anchoring needs the
+    demonstrations.
 
     :param controller: controller class or factory, or its dotted import path (RL Zoo yml)
     :param episodes: number of demonstration episodes (across all envs)
@@ -105,10 +106,11 @@ class DemonstrationCallback(BaseCallback):
             raise TypeError(f"DemonstrationCallback needs an off-policy algorithm, got {type(self.model).__name__}")
         if (self.bc_steps > 0 or self.bc_anchor_steps > 0) and not isinstance(self.model, SAC):
             raise TypeError(f"bc_steps needs SAC (or a subclass such as SACSBD), got {type(self.model).__name__}")
-        if self.model.replay_buffer is not None and self.model.replay_buffer.size() > 0:
+        resumed = self.model.replay_buffer is not None and self.model.replay_buffer.size() > 0
+        if resumed and self.bc_anchor_steps == 0:
             return
         self.add_demonstrations()
-        if self.bc_steps > 0:
+        if self.bc_steps > 0 and not resumed:
             self.clone_behavior(self.bc_steps)
             self.evaluate_cloned_policy()
 

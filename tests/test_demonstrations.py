@@ -32,12 +32,17 @@ def test_scripted_pick_episodes_fill_the_buffer_with_z_and_successes():
     assert model.replay_buffer.rewards[:200].max() > 100, "the demonstrations reach the hold reward"
 
 
-def test_resumed_run_is_not_seeded_twice():
+def test_resumed_run_is_not_seeded_twice_unless_it_anchors():
     model = SAC("MlpPolicy", "Pendulum-v1", learning_starts=1000, seed=0)
     model.learn(30)
-    callback = DemonstrationCallback(lambda env: lambda obs: np.zeros(1), episodes=1)
+    callback = DemonstrationCallback(_with_reset(lambda env: lambda obs: np.zeros(1)), episodes=1, bc_steps=10)
     model.learn(30, callback=callback, reset_num_timesteps=False)
     assert callback.steps == 0 and model.replay_buffer.size() == 60
+    anchoring = DemonstrationCallback(_with_reset(lambda env: lambda obs: np.zeros(1)), episodes=1, bc_anchor_steps=5)
+    model.learn(30, callback=anchoring, reset_num_timesteps=False)
+    # (the env was not reset between the calls, so the first demonstration finishes the episode under way)
+    assert anchoring.steps > 0 and model.replay_buffer.size() == 60 + anchoring.steps + 30
+    assert "demo/bc_mse" in model.logger.name_to_value, "anchored after the last update"
 
 
 def test_any_off_policy_algorithm_with_a_controller_factory():
