@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from sb3_sbd.shipped import shipped_primitives
-from sb3_sbd.zoo import hyperparams_dir, register_algos
+from sb3_sbd.zoo import hyperparams_dir, read_run, register_algos
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -236,19 +236,11 @@ def load_meta_run(run_dir: str | pathlib.Path, model_file: str | None = None) ->
     from rl_zoo3.utils import get_wrapper_class
     from stable_baselines3 import PPO
 
-    run_dir = pathlib.Path(run_dir)
-    args_files = list(run_dir.glob("*/args.yml"))
-    if len(args_files) != 1:
-        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
-    env_id = yaml.load(args_files[0].read_text(), Loader=yaml.UnsafeLoader)["env"]
-    config = dict(yaml.load((args_files[0].parent / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
-    model_path = run_dir / (model_file or f"{env_id}.zip")
-    if not model_path.is_file():
-        raise FileNotFoundError(f"{model_path} is missing; the run's models: {sorted(p.name for p in run_dir.glob('*.zip'))}")
-    wrapper = get_wrapper_class(config)
+    run = read_run(run_dir, model_file)
+    wrapper = get_wrapper_class(run.config)
     if wrapper is None:
         raise ValueError(f"{run_dir} is not a run of a modular method: its config has no env_wrapper")
-    return env_id, wrapper, PPO.load(model_path, device="cpu")
+    return run.env_id, wrapper, PPO.load(run.model, device="cpu")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,7 +16,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pandas as pd
-import yaml
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
@@ -24,6 +23,7 @@ from sb3_sbd.evaluation import evaluate_success
 from sb3_sbd.primitives import FrozenPrimitive
 from sb3_sbd.sac_sbd import SACSBD
 from sb3_sbd.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
+from sb3_sbd.zoo import read_run
 
 VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy", "dm-control")
 
@@ -35,28 +35,16 @@ def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str,
     :param run_dir: the run folder
     :param checkpoint: a model file of the run other than its final one (e.g. ``rl_model_30000_steps.zip``)
     """
-    args_files = list(run_dir.glob("*/args.yml"))
-    if len(args_files) != 1:
-        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
-    args = dict(yaml.load(args_files[0].read_text(), Loader=yaml.UnsafeLoader))
-    env_id = args["env"]
-    model = run_dir / (checkpoint or f"{env_id}.zip")
-    if not model.is_file():
-        if checkpoint:
-            found = sorted(path.name for path in run_dir.glob("*.zip"))
-            raise FileNotFoundError(f"{model} is missing; the run's checkpoints: {found}")
-        raise FileNotFoundError(f"{model} is missing: the run has not finished (its checkpoints are rl_model_*.zip)")
-    config_file = args_files[0].parent / "config.yml"
-    config = dict(yaml.load(config_file.read_text(), Loader=yaml.UnsafeLoader)) if config_file.is_file() else {}
+    run = read_run(run_dir, checkpoint)
     monitors = sorted(run_dir.glob("*.monitor.csv"))
     seconds = float(pd.read_csv(monitors[0], skiprows=1)["t"].iloc[-1]) if monitors else None
     return {
-        "env_id": env_id,
-        "env_kwargs": args.get("env_kwargs") or {},
-        "seed": args.get("seed"),
-        "model": model,
+        "env_id": run.env_id,
+        "env_kwargs": run.args.get("env_kwargs") or {},
+        "seed": run.args.get("seed"),
+        "model": run.model,
         "seconds": seconds,
-        "demonstrations": _demonstrations(config),
+        "demonstrations": _demonstrations(run.config),
     }
 
 

@@ -13,8 +13,11 @@ from __future__ import annotations
 
 import functools
 import pathlib
+from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
+
+import yaml
 
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.sac_sbd import SACSBD
@@ -34,6 +37,48 @@ def default_config(algo: str) -> pathlib.Path:
     if algo not in ZOO_ALGOS:
         raise ValueError(f"Unknown sb3-sbd algorithm {algo!r}; known: {sorted(ZOO_ALGOS)}")
     return hyperparams_dir() / f"{algo}.yml"
+
+
+@dataclass(frozen=True)
+class ZooRun:
+    """
+    A finished RL Zoo run folder (``<log-folder>/<algo>/<env>_<n>/``).
+
+    :param env_id: the run's env
+    :param args: its command-line arguments (``<env>/args.yml``)
+    :param config: its hyperparameters (``<env>/config.yml``; empty if the file is missing)
+    :param model: the model file asked for (the final ``<env>.zip`` by default)
+    """
+
+    env_id: str
+    args: dict[str, Any]
+    config: dict[str, Any]
+    model: pathlib.Path
+
+
+def read_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> ZooRun:
+    """
+    Read an RL Zoo run folder.
+
+    :param run_dir: the run folder
+    :param model_file: a model file of the run other than its final ``<env>.zip`` (e.g. ``rl_model_30000_steps.zip``)
+    :raises ValueError: when the folder is not an RL Zoo run folder
+    :raises FileNotFoundError: when the model file is missing (the final one: the run has not finished)
+    """
+    run_dir = pathlib.Path(run_dir)
+    args_files = list(run_dir.glob("*/args.yml"))
+    if len(args_files) != 1:
+        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
+    args = dict(yaml.load(args_files[0].read_text(), Loader=yaml.UnsafeLoader))
+    config_file = args_files[0].parent / "config.yml"
+    config = dict(yaml.load(config_file.read_text(), Loader=yaml.UnsafeLoader)) if config_file.is_file() else {}
+    model = run_dir / (model_file or f"{args['env']}.zip")
+    if not model.is_file():
+        if model_file:
+            found = sorted(path.name for path in run_dir.glob("*.zip"))
+            raise FileNotFoundError(f"{model} is missing; the run's checkpoints: {found}")
+        raise FileNotFoundError(f"{model} is missing: the run has not finished (its checkpoints are rl_model_*.zip)")
+    return ZooRun(args["env"], args, config, model)
 
 
 def register_algos(utils_module: ModuleType | None = None) -> None:

@@ -277,7 +277,7 @@ def check_run(method: str, task: str, run: pathlib.Path) -> None:
         env = wrapper(gym.make(env_id))
         obs, _ = env.reset(seed=0)
         assert env_id == task and env.action_space.contains(meta.predict(obs, deterministic=True)[0])
-        with pytest.raises(FileNotFoundError, match="the run's models"):
+        with pytest.raises(FileNotFoundError, match=r"nope\.zip is missing; the run's checkpoints"):
             load_meta_run(run, "nope.zip")
         if task.startswith("Jaco"):
             script = pathlib.Path(__file__).parents[1] / "examples" / "composed_stages.py"
