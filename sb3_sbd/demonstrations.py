@@ -137,6 +137,8 @@ class DemonstrationCallback(BaseCallback):
         controllers: list[Any] = [self.controller_factory(env) for env in base.envs]
         space = venv.action_space
         assert isinstance(space, gym.spaces.Box)
+        buffer = model.replay_buffer
+        first_row = buffer.pos  # a resumed run's buffer already holds transitions before it
         while len(self.successes) < self.episodes:
             # model._last_obs: the learner's current observations; _store_transition moves them on.
             actions = np.stack([ctrl(model._last_obs[i]) for i, ctrl in enumerate(controllers)])  # type: ignore[index]
@@ -152,10 +154,9 @@ class DemonstrationCallback(BaseCallback):
                     self.successes.append(bool(infos[i].get("is_success", False)))
                     controllers[i].reset()
         # Kept apart for cloning: the replay buffer is circular and overwrites them in long runs.
-        buffer = model.replay_buffer
-        rows = self.steps // buffer.n_envs
-        self._demo_obs = th.as_tensor(buffer.observations[:rows].reshape(rows * buffer.n_envs, -1), device=model.device)
-        self._demo_actions = th.as_tensor(buffer.actions[:rows].reshape(rows * buffer.n_envs, -1), device=model.device)
+        rows = (first_row + np.arange(self.steps // buffer.n_envs)) % buffer.buffer_size
+        self._demo_obs = th.as_tensor(buffer.observations[rows].reshape(len(rows) * buffer.n_envs, -1), device=model.device)
+        self._demo_actions = th.as_tensor(buffer.actions[rows].reshape(len(rows) * buffer.n_envs, -1), device=model.device)
         self.logger.record("demo/episodes", len(self.successes))
         self.logger.record("demo/steps", self.steps)
         self.logger.record("demo/success_rate", float(np.mean(self.successes)))

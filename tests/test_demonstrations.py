@@ -43,6 +43,7 @@ def test_resumed_run_is_not_seeded_twice_unless_it_anchors():
     # (the env was not reset between the calls, so the first demonstration finishes the episode under way)
     assert anchoring.steps > 0 and model.replay_buffer.size() == 60 + anchoring.steps + 30
     assert "demo/bc_mse" in model.logger.name_to_value, "anchored after the last update"
+    assert np.allclose(anchoring._demo_actions.numpy(), 0.0), "clones the rows it added, not the buffer's first"
 
 
 def test_any_off_policy_algorithm_with_a_controller_factory():
