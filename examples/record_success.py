@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-from collections.abc import Callable
 
 import gymnasium as gym
 import imageio
@@ -22,15 +21,15 @@ import sb3_sbd  # noqa: F401  (registers the envs)
 from sb3_sbd.methods import load_meta_run
 
 
-def run_episode(model: PPO, make: Callable[[], gym.Env], seed: int) -> tuple[bool, gym.Env]:
-    env = make()
+def run_episode(model: PPO, env: gym.Env, seed: int) -> bool:
+    """Run one deterministic episode from ``seed``; return whether it succeeded."""
     obs, _ = env.reset(seed=seed)
     done, info = False, {}
     while not done:
         action, _ = model.predict(obs, deterministic=True)
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
-    return bool(info.get("is_success", False)), env
+    return bool(info.get("is_success", False))
 
 
 def main() -> None:
@@ -43,21 +42,14 @@ def main() -> None:
     args = parser.parse_args()
     env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
 
+    env = wrapper(gym.make(env_id))  # one env for all tries: each reset with its seed starts the same episode
     for seed in range(args.seed, args.seed + args.tries):
-        success, _ = run_episode(model, lambda: wrapper(gym.make(env_id)), seed)
-        if success:
+        if run_episode(model, env, seed):
             break
     else:
         raise SystemExit(f"No success in {args.tries} deterministic episodes (seeds {args.seed}-{seed}): nothing to film")
-    frames_env: gym.wrappers.RenderCollection | None = None
-
-    def make_filmed() -> gym.Env:
-        nonlocal frames_env
-        frames_env = gym.wrappers.RenderCollection(gym.make(env_id, render_mode="rgb_array"))
-        return wrapper(frames_env)
-
-    replayed, _ = run_episode(model, make_filmed, seed)
-    assert frames_env is not None
+    frames_env = gym.wrappers.RenderCollection(gym.make(env_id, render_mode="rgb_array"))
+    replayed = run_episode(model, wrapper(frames_env), seed)
     frames = frames_env.render()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     imageio.mimsave(args.out, frames, fps=frames_env.unwrapped.metadata.get("render_fps", 30))  # type: ignore[arg-type]
