@@ -1,31 +1,63 @@
 """
-The Ant scene, built once for every Ant task: gymnasium's own ant attached once per agent, a box made of
-one or two parts, and an optional goal marker showing where the box should end up.
+The Ant scene, built in ``mujoco.MjSpec`` from the numbers of the reference implementation
+(``clvrai/coordination``, ``env/assets/xml/ant_forward.xml`` and ``ant_push.xml``): one or two of gym's
+four-legged ants at density 50 (9.11 kg each, gear 150), a free box of one or two 5 kg parts, and an
+optional goal marker of the box's shape.
 
-Collision bits: floor and box use bit 1; ant ``i`` uses bit ``2 << i`` as its ``contype`` and collides with
-bit 1 and every other ant. An ant therefore touches the floor, the box and the other ant, but never itself
-(as in gymnasium, whose default geom has ``conaffinity=0``).
+Every geom keeps MuJoCo's default collision masks (``contype = conaffinity = 1``), as the reference's do:
+ants touch the floor, the box, each other and (away from their own hips) themselves.
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
-from gymnasium.envs.mujoco import mujoco_env
 
-ANT_XML = Path(mujoco_env.__file__).parent / "assets" / "ant.xml"
-#: half-sizes (x, y, z) of one part of the composite box; two parts side by side make the 1.6 x 8.0 x 1.6 m box
+TIMESTEP = 0.01
+#: physics steps per env step: 0.05 s, 20 Hz
+FRAME_SKIP = 5
+
+ANT_DENSITY = 50.0
+GEAR = 150.0
+TORSO_RADIUS = 0.25
+LEG_RADIUS = 0.08
+#: length (floor plane, along the leg's diagonal) of the torso-to-hip, hip-to-ankle and ankle-to-foot segments
+LEG_SEGMENTS = (0.2, 0.2, 0.4)
+HIP_RANGE = np.deg2rad((-30.0, 30.0))
+JOINT_ARMATURE = 1.0
+JOINT_DAMPING = 1.0
+GEOM_FRICTION = (1.0, 0.5, 0.5)
+GEOM_MARGIN = 0.01
+
+#: The four legs in model order: (index, diagonal in the floor plane, ankle axis, ankle range in degrees). The
+#: axes and signs are the reference's, so that joint angles and actions mean what they mean there.
+LEGS = (
+    (1, (1.0, 1.0), (-1.0, 1.0, 0.0), (30.0, 70.0)),
+    (2, (-1.0, 1.0), (1.0, 1.0, 0.0), (-70.0, -30.0)),
+    (3, (-1.0, -1.0), (-1.0, 1.0, 0.0), (-70.0, -30.0)),
+    (4, (1.0, -1.0), (1.0, 1.0, 0.0), (30.0, 70.0)),
+)
+#: motor order (the reference's, gym's): back right leg first
+ACTUATED_JOINTS = ("hip_4", "ankle_4", "hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3")
+#: hinge angles of the standing pose, in model order (hip_1, ankle_1, ..., hip_4, ankle_4)
+STANDING_HINGES = (0.0, 1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0)
+#: torso height at reset (the reference sets it after adding the start noise)
+START_HEIGHT = 0.58
+
+#: half-sizes (x, y, z) of one part of the box; two parts side by side along y make the 1.6 x 8.0 x 1.6 m box
 BOX_PART_HALF_SIZE = (0.8, 2.0, 0.8)
-#: mass of one box part, chosen so that box weight / ant weight matches the reference (see docs/envs_ant.md)
-BOX_PART_MASS = 0.5
-#: height of the box centre resting on the floor, measured (half height 0.8 m plus the contact margins)
-BOX_REST_Z = 0.82
+BOX_PART_MASS = 5.0
+#: the box parts' friction; MuJoCo takes the larger of two geoms' frictions, so against the floor (1) and the
+#: ants (1) it is 1 in effect, in the reference as here
+BOX_FRICTION = (0.2, 0.5, 0.5)
+#: height of the box centre at reset (the reference's; at rest it settles about 1 cm higher, on the contact margin)
+BOX_START_Z = 0.8
+#: half-sizes of one part of the goal marker (the reference's: 5 cm lower than the box part)
+GOAL_PART_HALF_SIZE = (0.8, 2.0, 0.75)
 
-_WORLD_BIT = 1
+FLOOR_HALF_SIZE = 20.0
 
 
 def ant_prefix(index: int) -> str:
@@ -41,54 +73,142 @@ def part_offsets(n_parts: int) -> np.ndarray:
 
 def build_scene(n_ants: int, n_box_parts: int, with_goal: bool) -> mujoco.MjSpec:
     """
-    The scene as an uncompiled ``MjSpec``: floor, light, options and assets of gymnasium's ``ant.xml`` once,
-    its torso attached ``n_ants`` times (prefixes ``ant0_``, ``ant1_`` ...), a free box ``"box"`` made of
-    ``n_box_parts`` geoms ``"box_part<k>"``, and with ``with_goal`` a mocap body ``"goal"`` of the same shape
-    that collides with nothing.
+    The scene as an uncompiled ``MjSpec``: floor, lights and options once, ``n_ants`` ants (prefixes ``ant0_``,
+    ``ant1_`` ...), a free body ``"box"`` made of ``n_box_parts`` geoms ``"box_part<k>"``, and with ``with_goal`` a
+    mocap body ``"goal"`` of geoms ``"goal_part<k>"`` that collide with nothing.
     """
-    world = mujoco.MjSpec.from_file(str(ANT_XML))
-    world.delete(world.body("torso"))
-    ant_bits = [2 << i for i in range(n_ants)]
-    all_ants = sum(ant_bits)
-    for i, bit in enumerate(ant_bits):
-        torso = mujoco.MjSpec.from_file(str(ANT_XML)).body("torso")
-        for geom in torso.find_all(mujoco.mjtObj.mjOBJ_GEOM):
-            geom.contype = bit
-            geom.conaffinity = _WORLD_BIT | (all_ants & ~bit)
-        world.worldbody.add_frame().attach_body(torso, ant_prefix(i), "")
-    for numeric in list(world.numerics):
-        world.delete(numeric)
+    spec = mujoco.MjSpec()
+    spec.modelname = "ant_scene"
+    spec.compiler.degree = False
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    geom = spec.default.geom
+    geom.condim = 3
+    geom.density = ANT_DENSITY
+    geom.friction = GEOM_FRICTION
+    geom.margin = GEOM_MARGIN
+    _add_looks(spec)
 
-    box = world.worldbody.add_body(name="box", pos=[0.0, 0.0, BOX_REST_Z])
+    spec.worldbody.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[FLOOR_HALF_SIZE, FLOOR_HALF_SIZE, 1.0], material="grid"
+    )
+    for pos in ((2.16, 2.0, 8.0), (-4.84, -6.0, 8.0)):
+        spec.worldbody.add_light(pos=pos, dir=[0.0, -0.14834, -0.988936], castshadow=False, diffuse=[0.9, 0.9, 0.9])
+    for i in range(n_ants):
+        _add_ant(spec, ant_prefix(i), y=(n_ants - 1) / 2 * 4.0 - 4.0 * i)
+
+    box = spec.worldbody.add_body(name="box", pos=[0.0, 0.0, BOX_START_Z])
     box.add_freejoint(name="box_root")
-    _add_parts(box, "box_part", n_box_parts, rgba=[0.8, 0.2, 0.2, 1.0], collides=True)
-    if with_goal:
-        goal = world.worldbody.add_body(name="goal", pos=[0.0, 0.0, BOX_REST_Z], mocap=True)
-        _add_parts(goal, "goal_part", n_box_parts, rgba=[0.2, 0.8, 0.2, 0.3], collides=False)
-    return world
-
-
-def _add_parts(body: mujoco.MjsBody, name: str, n_parts: int, rgba: list[float], collides: bool) -> None:
-    for k, offset in enumerate(part_offsets(n_parts)):
-        body.add_geom(
-            name=f"{name}{k}",
+    for k, offset in enumerate(part_offsets(n_box_parts)):
+        box.add_geom(
+            name=f"box_part{k}",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=list(BOX_PART_HALF_SIZE),
             pos=offset.tolist(),
             mass=BOX_PART_MASS,
-            rgba=rgba,
-            contype=_WORLD_BIT if collides else 0,
-            conaffinity=_WORLD_BIT if collides else 0,
-            group=0 if collides else 1,
+            friction=list(BOX_FRICTION),
+            rgba=[0.8, 0.2, 0.2, 1.0],
         )
+    if with_goal:
+        goal = spec.worldbody.add_body(name="goal", pos=[0.0, 0.0, BOX_START_Z], mocap=True)
+        for k, offset in enumerate(part_offsets(n_box_parts)):
+            goal.add_geom(
+                name=f"goal_part{k}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=list(GOAL_PART_HALF_SIZE),
+                pos=offset.tolist(),
+                rgba=[0.2, 0.8, 0.2, 0.5],
+                contype=0,
+                conaffinity=0,
+                group=1,
+            )
+    return spec
 
 
-@functools.cache
-def standing_pose() -> np.ndarray:
-    """The ant's standing ``qpos`` (15 values, read-only) stored in gymnasium's ``ant.xml`` as ``init_qpos``."""
-    pose = np.array(mujoco.MjSpec.from_file(str(ANT_XML)).numeric("init_qpos").data, dtype=np.float64)
-    pose.setflags(write=False)
-    return pose
+def _add_looks(spec: mujoco.MjSpec) -> None:
+    spec.add_texture(
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.5, 0.5, 0.5],
+        rgb2=[0.7, 0.7, 0.7],
+        width=300,
+        height=300,
+    )
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.556, 0.705, 0.960],
+        rgb2=[0.556, 0.705, 0.960],
+        width=64,
+        height=64,
+    )
+    grid = spec.add_material(name="grid", texrepeat=[10.0, 10.0], reflectance=0.1)
+    grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    spec.add_material(name="ant", rgba=[0.7, 0.5, 0.3, 1.0])
+    spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
+    spec.visual.headlight.diffuse = [0.8, 0.8, 0.8]
+    spec.visual.headlight.specular = [0.1, 0.1, 0.1]
+
+
+def _add_ant(spec: mujoco.MjSpec, prefix: str, y: float) -> None:
+    """One ant: a torso sphere on a free joint, four legs of three capsules with a hip and an ankle hinge, 8 motors."""
+    capsule = mujoco.mjtGeom.mjGEOM_CAPSULE
+    torso = spec.worldbody.add_body(name=f"{prefix}torso", pos=[0.0, y, START_HEIGHT])
+    torso.add_freejoint(name=f"{prefix}root")
+    torso.add_geom(name=f"{prefix}torso_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[TORSO_RADIUS, 0, 0], material="ant")
+    for index, diagonal, ankle_axis, ankle_range in LEGS:
+        hip_len, thigh_len, shin_len = (np.array(diagonal) * length for length in LEG_SEGMENTS)
+        # the torso-to-hip capsule is rigidly part of the torso (the reference puts it in a body without joints)
+        torso.add_geom(
+            name=f"{prefix}aux_{index}_geom",
+            type=capsule,
+            size=[LEG_RADIUS, 0, 0],
+            fromto=[0, 0, 0, *hip_len, 0],
+            material="ant",
+        )
+        thigh = torso.add_body(name=f"{prefix}leg_{index}", pos=[*hip_len, 0.0])
+        thigh.add_joint(
+            name=f"{prefix}hip_{index}",
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0, 0, 1],
+            range=HIP_RANGE,
+            armature=JOINT_ARMATURE,
+            damping=JOINT_DAMPING,
+        )
+        thigh.add_geom(
+            name=f"{prefix}leg_{index}_geom",
+            type=capsule,
+            size=[LEG_RADIUS, 0, 0],
+            fromto=[0, 0, 0, *thigh_len, 0],
+            material="ant",
+        )
+        shin = thigh.add_body(name=f"{prefix}shin_{index}", pos=[*thigh_len, 0.0])
+        shin.add_joint(
+            name=f"{prefix}ankle_{index}",
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=list(ankle_axis),
+            range=np.deg2rad(ankle_range),
+            armature=JOINT_ARMATURE,
+            damping=JOINT_DAMPING,
+        )
+        shin.add_geom(
+            name=f"{prefix}ankle_{index}_geom",
+            type=capsule,
+            size=[LEG_RADIUS, 0, 0],
+            fromto=[0, 0, 0, *shin_len, 0],
+            material="ant",
+        )
+    for joint in ACTUATED_JOINTS:
+        spec.add_actuator(
+            name=f"{prefix}{joint}",
+            target=f"{prefix}{joint}",
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            gear=[GEAR, 0, 0, 0, 0, 0],
+            ctrlrange=[-1.0, 1.0],
+            ctrllimited=True,
+        )
 
 
 @dataclass(frozen=True)
@@ -96,37 +216,49 @@ class AntHandle:
     """
     Where one ant lives in the compiled model.
 
-    :param qpos: the ant's 15 ``qpos`` indices (torso x, y, z, quaternion, 8 hinge angles)
+    :param qpos: the ant's 15 ``qpos`` indices (torso x, y, z, quaternion w, x, y, z, 8 hinge angles)
     :param dof: the ant's 14 ``qvel`` / ``qacc`` indices
-    :param actuators: the ant's 8 actuator indices, in gymnasium's order
+    :param actuators: the ant's 8 actuator indices, in ``ACTUATED_JOINTS`` order
+    :param torso: body id of the torso
     """
 
     qpos: np.ndarray
     dof: np.ndarray
     actuators: np.ndarray
+    torso: int
 
     @classmethod
     def find(cls, model: mujoco.MjModel, index: int) -> AntHandle:
         """The handle of ant ``index``; its joints are contiguous, the free root joint first."""
-        root = model.joint(ant_prefix(index) + "root")
-        joints = np.arange(root.id, root.id + 9)
+        prefix = ant_prefix(index)
+        root = model.joint(prefix + "root")
         qpos = np.arange(root.qposadr[0], root.qposadr[0] + 15)
         dof = np.arange(root.dofadr[0], root.dofadr[0] + 14)
-        actuators = np.flatnonzero(np.isin(model.actuator_trnid[:, 0], joints))
-        return cls(qpos, dof, actuators)
+        actuators = np.array([model.actuator(prefix + joint).id for joint in ACTUATED_JOINTS])
+        return cls(qpos, dof, actuators, model.body(prefix + "torso").id)
 
     def position(self, data: mujoco.MjData) -> np.ndarray:
         """Torso centre (x, y, z)."""
-        return data.qpos[self.qpos[:3]].copy()
+        return data.xpos[self.torso].copy()
 
     def height(self, data: mujoco.MjData) -> float:
         return float(data.qpos[self.qpos[2]])
 
     def upright(self, data: mujoco.MjData) -> float:
         """Cosine between the torso's up axis and the world's z axis."""
-        _, x, y, _ = data.qpos[self.qpos[3:7]]
-        return float(1.0 - 2.0 * (x * x + y * y))
+        return float(data.xmat[self.torso][8])
 
     def features(self, data: mujoco.MjData) -> np.ndarray:
-        """The 41 proprioceptive features: z, quaternion, 8 joint angles, 14 velocities, 14 accelerations."""
+        """The reference's 41 features: ``qpos[2:15]``, ``qvel[:14]``, ``qacc[:14]`` of this ant."""
         return np.concatenate([data.qpos[self.qpos[2:]], data.qvel[self.dof], data.qacc[self.dof]])
+
+    def write_start(self, qpos: np.ndarray, xy: np.ndarray, noise: np.ndarray) -> None:
+        """
+        Write the reference's start pose of this ant into a full ``qpos`` (changed in place): the standing pose at
+        ``xy`` plus ``noise`` (15 values) on its other coordinates, the quaternion then normalised, and the torso
+        height set to ``START_HEIGHT`` after the noise.
+        """
+        pose = np.concatenate([[0.0, 0.0, START_HEIGHT, 1.0, 0.0, 0.0, 0.0], STANDING_HINGES]) + noise
+        pose[:3] = *xy, START_HEIGHT
+        pose[3:7] /= np.linalg.norm(pose[3:7])
+        qpos[self.qpos] = pose
