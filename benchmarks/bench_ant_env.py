@@ -1,11 +1,19 @@
 """
-Throughput and stability of the Ant envs.
+Throughput, random-policy falls and flips, random-policy return per reward term, and stability of the Ant envs.
 
-Prints env steps per second of ``AntMove-v0`` and ``AntPush-v0`` (the unwrapped env, random actions) against raw
-``mujoco.mj_step`` on the same compiled model (5 physics steps = one env step), then runs random-policy episodes
-of 200 steps and counts NaN observations, unstable steps and MuJoCo warnings.
+Prints, as Markdown tables:
 
-Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_ant_env.py [--steps 4000] [--repeats 3] [--episodes 100]``
+- ``speed``: env steps per second of the unwrapped env (random actions) against raw ``mujoco.mj_step`` on the same
+  compiled model (``frame_skip`` physics steps = one env step);
+- ``falls``: uniform random actions for 200 steps, per env: the share of episodes in which a torso height left
+  the healthy range [0.35, 0.9] (a fall) and in which a torso turned upside down (its up axis below the
+  horizontal), once with the height cut-off (the episode ends as the env ends it) and once without (200 steps,
+  terminations ignored);
+- ``terms``: the mean episode sum of every reward term under uniform random actions (episodes end as the env
+  ends them);
+- ``stability``: random-policy episodes run on through falls: NaN observations, unstable steps, MuJoCo warnings.
+
+Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_ant_env.py [--sections speed falls terms stability] [--episodes 40]``
 """
 
 from __future__ import annotations
@@ -19,14 +27,16 @@ import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the ids)
 
-ENV_IDS = ("AntMove-v0", "AntPush-v0")
+SPEED_IDS = ("AntMove-v0", "AntPush-v0")
+EPISODE_IDS = ("AntMoveUp-v0", "AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0", "AntPush-v0")
+STEPS = 200
 
 
 def env_steps_per_second(env_id: str, n_steps: int, repeats: int) -> tuple[float, float]:
     """
-    (env steps/s of the unwrapped env, env-step equivalents/s of raw mj_step on its model), the best of
-    ``repeats`` alternating runs. Both replay the same actions from the same start state and restart from it
-    when an ant falls, so they simulate the same trajectory.
+    (env steps/s of the unwrapped env, env-step equivalents/s of raw mj_step on its model), the best of ``repeats``
+    alternating runs. Both replay the same actions from the same start state and restart from it when the env's
+    episode ends, so they simulate about the same trajectory.
     """
     env = gym.make(env_id).unwrapped
     env.reset(seed=0)
@@ -49,7 +59,7 @@ def env_steps_per_second(env_id: str, n_steps: int, repeats: int) -> tuple[float
         for action in actions:
             data.ctrl[:] = action
             mujoco.mj_step(model, data, nstep=env.frame_skip)
-            if not all(0.2 <= data.qpos[z] <= 1.0 for z in heights):
+            if not all(0.35 <= data.qpos[z] <= 0.9 for z in heights):
                 data.qpos[:], data.qvel[:] = start_qpos, start_qvel
         return n_steps / (time.perf_counter() - start)
 
@@ -58,52 +68,105 @@ def env_steps_per_second(env_id: str, n_steps: int, repeats: int) -> tuple[float
     return max(r[0] for r in rates), max(r[1] for r in rates)
 
 
-def stability(env_id: str, n_episodes: int, n_steps: int = 200) -> dict[str, float]:
+def random_episode(env: gym.Env, seed: int, cut_off: bool) -> tuple[bool, bool, dict[str, float], int]:
     """
-    Random-policy episodes of ``n_steps`` steps each, run on through falls (a fallen, tumbling ant is the
-    hardest case for the contacts): NaN observations, unstable steps, MuJoCo warnings, episodes with a fall.
+    One episode of uniform random actions on the unwrapped ``env``: (a torso left the healthy height range, a torso
+    turned upside down, the episode sum of each reward term, the episode length). With ``cut_off`` the episode ends
+    when the env terminates it; without, it runs 200 steps whatever happens.
     """
+    core = env.unwrapped
+    core.reset(seed=seed)
+    core.action_space.seed(seed)
+    fell = flipped = False
+    sums = dict.fromkeys(core.reward_terms, 0.0)
+    length = 0
+    while length < STEPS:
+        _, _, terminated, truncated, info = core.step(core.action_space.sample())
+        length += 1
+        for name in sums:
+            sums[name] += info[name]
+        fell = fell or not core.is_healthy()
+        flipped = flipped or any(ant.upright(core.data) < 0.0 for ant in core.ants)
+        if cut_off and (terminated or truncated):
+            break
+    return fell, flipped, sums, length
+
+
+def falls_table(episodes: int) -> None:
+    print(f"\nuniform random actions, {episodes} episodes of up to {STEPS} steps (seeds 0-{episodes - 1})")
+    print("| env | fell, cut-off | upside down, cut-off | mean length, cut-off | fell, no cut-off | upside down, no cut-off |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for env_id in EPISODE_IDS:
+        env = gym.make(env_id)
+        with_cut = [random_episode(env, seed, cut_off=True) for seed in range(episodes)]
+        without = [random_episode(env, seed, cut_off=False) for seed in range(episodes)]
+        row = [
+            f"{sum(r[0] for r in with_cut)}/{episodes}",
+            f"{sum(r[1] for r in with_cut)}/{episodes}",
+            f"{np.mean([r[3] for r in with_cut]):.0f}",
+            f"{sum(r[0] for r in without)}/{episodes}",
+            f"{sum(r[1] for r in without)}/{episodes}",
+        ]
+        print(f"| {env_id} | " + " | ".join(row) + " |")
+        env.close()
+
+
+def terms_table(episodes: int) -> None:
+    print(f"\nuniform random actions, mean episode sum per reward term, {episodes} episodes (seeds 0-{episodes - 1})")
+    for env_id in EPISODE_IDS:
+        env = gym.make(env_id)
+        runs = [random_episode(env, seed, cut_off=True) for seed in range(episodes)]
+        sums = {name: np.array([run[2][name] for run in runs]) for name in env.unwrapped.reward_terms}
+        total = np.sum(list(sums.values()), axis=0)
+        print(f"\n{env_id} (mean length {np.mean([run[3] for run in runs]):.0f} steps)\n")
+        print("| term | mean | std |")
+        print("| --- | --- | --- |")
+        for name, values in sums.items():
+            print(f"| `{name}` | {values.mean():.3f} | {values.std():.3f} |")
+        print(f"| return | {total.mean():.3f} | {total.std():.3f} |")
+        env.close()
+
+
+def stability(env_id: str, n_episodes: int) -> dict[str, float]:
+    """Random-policy episodes of 200 steps run on through falls: NaN observations, unstable steps, MuJoCo warnings."""
     env = gym.make(env_id).unwrapped
     env.action_space.seed(0)
-    nan_obs = unstable = warnings = falls = 0
+    nan_obs = unstable = warnings = 0
     for episode in range(n_episodes):
         env.reset(seed=episode)
-        fell = False
-        for _ in range(n_steps):
-            obs, _, terminated, _, info = env.step(env.action_space.sample())
+        for _ in range(STEPS):
+            obs, _, _, _, info = env.step(env.action_space.sample())
             nan_obs += int(not np.isfinite(obs).all())
             unstable += int(info["physics_unstable"])
-            fell = fell or terminated
-        falls += int(fell)
         warnings += int(env.data.warning.number.sum())
     env.close()
-    return {
-        "episodes": n_episodes,
-        "steps": n_episodes * n_steps,
-        "episodes_with_a_fall": falls,
-        "nan_obs": nan_obs,
-        "unstable_steps": unstable,
-        "mujoco_warnings": warnings,
-    }
+    return {"episodes": n_episodes, "steps": n_episodes * STEPS, "nan_obs": nan_obs, "unstable_steps": unstable,
+            "mujoco_warnings": warnings}  # fmt: skip
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument("--sections", nargs="+", default=["speed", "falls", "terms", "stability"])
     parser.add_argument("--steps", type=int, default=4000, help="env steps per throughput measurement")
     parser.add_argument("--repeats", type=int, default=3, help="throughput runs per env; the best is printed")
-    parser.add_argument("--episodes", type=int, default=100, help="random-policy episodes per env (0: skip)")
+    parser.add_argument("--episodes", type=int, default=40, help="random-policy episodes per env")
     args = parser.parse_args()
-    print(f"mujoco {mujoco.__version__}, gymnasium {gym.__version__}, {args.steps} steps per run, best of {args.repeats}")
-    print(f"{'env':<12} {'env steps/s':>12} {'raw mj_step (x5)/s':>19} {'env / raw':>10}")
-    for env_id in ENV_IDS:
-        env_rate, raw_rate = env_steps_per_second(env_id, args.steps, args.repeats)
-        print(f"{env_id:<12} {env_rate:>12,.0f} {raw_rate:>19,.0f} {env_rate / raw_rate:>10.2f}")
-    if args.episodes == 0:
-        return
-    print(f"\nrandom policy, {args.episodes} episodes of 200 steps, run on through falls")
-    for env_id in ENV_IDS:
-        result = stability(env_id, args.episodes)
-        print(f"{env_id:<12} " + ", ".join(f"{k} {v:g}" for k, v in result.items()))
+    print(f"mujoco {mujoco.__version__}, gymnasium {gym.__version__}")
+    if "speed" in args.sections:
+        print(f"\n{args.steps} steps per run, best of {args.repeats}")
+        print("| env | env steps/s | raw mj_step (x frame_skip) /s | env / raw |")
+        print("| --- | --- | --- | --- |")
+        for env_id in SPEED_IDS:
+            env_rate, raw_rate = env_steps_per_second(env_id, args.steps, args.repeats)
+            print(f"| {env_id} | {env_rate:,.0f} | {raw_rate:,.0f} | {env_rate / raw_rate:.2f} |")
+    if "falls" in args.sections:
+        falls_table(args.episodes)
+    if "terms" in args.sections:
+        terms_table(args.episodes)
+    if "stability" in args.sections:
+        print(f"\nrandom policy, {args.episodes} episodes of {STEPS} steps, run on through falls")
+        for env_id in SPEED_IDS:
+            print(f"{env_id}: " + ", ".join(f"{k} {v:g}" for k, v in stability(env_id, args.episodes).items()))
 
 
 if __name__ == "__main__":

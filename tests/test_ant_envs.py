@@ -13,6 +13,7 @@ import sb3_sbd  # noqa: F401  (registers the ids)
 from sb3_sbd.envs.agents import check_layout, get_agents
 from sb3_sbd.envs.ant import scene
 from sb3_sbd.envs.ant.move import DIRECTIONS
+from sb3_sbd.envs.ant.scripted import ScriptedPush, Trot
 
 MOVE_IDS = ["AntMove-v0", "AntMoveUp-v0", "AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0"]
 ALL_IDS = [*MOVE_IDS, "AntPush-v0"]
@@ -479,3 +480,30 @@ def test_pickle_keeps_constructor_arguments():
     assert env._success_distance == 0.3 and [a.name for a in env.agents] == ["ant0", "ant1"]
     move = pickle.loads(pickle.dumps(gym.make("AntMoveDown-v0", action_noise=False).unwrapped))
     assert move.direction == "down" and not move._action_noise
+
+
+# ------------------------------------------------------------------------------------------ solvability
+@pytest.mark.parametrize(("balance", "seed"), [(0.0, 1), (0.0, 2), (2.0, 4)])
+def test_scripted_push_brings_the_box_to_the_goal(balance, seed):
+    env = gym.make("AntPush-v0")
+    env.reset(seed=seed)
+    controller = ScriptedPush(balance)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(controller(env.unwrapped))
+    assert terminated and info["is_success"] and info["reward_fall"] == 0.0
+    assert info["box_displacement"][0] > 2.4
+
+
+def test_trot_targets_stay_inside_the_joint_ranges_and_drive_the_right_motors():
+    trot = Trot()
+    core = make_core("AntMove-v0")
+    ranges = core.model.jnt_range[1:9]
+    for time in np.linspace(0.0, 2.0, 50):
+        targets = trot.targets(time)
+        assert np.all(targets >= ranges[:, 0] - 1e-12) and np.all(targets <= ranges[:, 1] + 1e-12)
+    ant = core.ants[0]
+    place(core)  # at rest
+    goal = core.data.qpos[ant.qpos[7:]].copy()
+    goal[1] += 0.1  # ankle_1 only: only its motor (actuator 3) acts, towards the target
+    np.testing.assert_allclose(trot.action(core.data, ant, goal), np.eye(8)[3] * trot.kp * 0.1, atol=1e-12)
