@@ -11,9 +11,12 @@ Prints, as Markdown tables:
   terminations ignored);
 - ``terms``: the mean episode sum of every reward term under uniform random actions (episodes end as the env
   ends them);
+- ``scripted``: the scripted push of :mod:`sb3_sbd.envs.ant.scripted` (open loop, and closed on the box's turn) on
+  ``AntPush-v0``: success, falls, how far the box moved, its heading at the end;
 - ``stability``: random-policy episodes run on through falls: NaN observations, unstable steps, MuJoCo warnings.
 
-Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_ant_env.py [--sections speed falls terms stability] [--episodes 40]``
+Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_ant_env.py [--sections speed falls terms scripted stability]
+[--episodes 40] [--scripted-episodes 50]``
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import mujoco
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the ids)
+from sb3_sbd.envs.ant.scripted import ScriptedPush
 
 SPEED_IDS = ("AntMove-v0", "AntPush-v0")
 EPISODE_IDS = ("AntMoveUp-v0", "AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0", "AntPush-v0")
@@ -68,11 +72,11 @@ def env_steps_per_second(env_id: str, n_steps: int, repeats: int) -> tuple[float
     return max(r[0] for r in rates), max(r[1] for r in rates)
 
 
-def random_episode(env: gym.Env, seed: int, cut_off: bool) -> tuple[bool, bool, dict[str, float], int]:
+def random_episode(env: gym.Env, seed: int, cut_off: bool) -> tuple[bool, bool, bool, dict[str, float], int]:
     """
     One episode of uniform random actions on the unwrapped ``env``: (a torso left the healthy height range, a torso
-    turned upside down, the episode sum of each reward term, the episode length). With ``cut_off`` the episode ends
-    when the env terminates it; without, it runs 200 steps whatever happens.
+    turned upside down, a torso is upside down at the end, the episode sum of each reward term, the episode length).
+    With ``cut_off`` the episode ends when the env terminates it; without, it runs 200 steps whatever happens.
     """
     core = env.unwrapped
     core.reset(seed=seed)
@@ -89,13 +93,14 @@ def random_episode(env: gym.Env, seed: int, cut_off: bool) -> tuple[bool, bool, 
         flipped = flipped or any(ant.upright(core.data) < 0.0 for ant in core.ants)
         if cut_off and (terminated or truncated):
             break
-    return fell, flipped, sums, length
+    return fell, flipped, any(ant.upright(core.data) < 0.0 for ant in core.ants), sums, length
 
 
 def falls_table(episodes: int) -> None:
     print(f"\nuniform random actions, {episodes} episodes of up to {STEPS} steps (seeds 0-{episodes - 1})")
-    print("| env | fell, cut-off | upside down, cut-off | mean length, cut-off | fell, no cut-off | upside down, no cut-off |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print("| env | fell, cut-off | upside down, cut-off | mean length, cut-off | fell, no cut-off | upside down, no cut-off "
+          "| upside down at step 200, no cut-off |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for env_id in EPISODE_IDS:
         env = gym.make(env_id)
         with_cut = [random_episode(env, seed, cut_off=True) for seed in range(episodes)]
@@ -103,9 +108,10 @@ def falls_table(episodes: int) -> None:
         row = [
             f"{sum(r[0] for r in with_cut)}/{episodes}",
             f"{sum(r[1] for r in with_cut)}/{episodes}",
-            f"{np.mean([r[3] for r in with_cut]):.0f}",
+            f"{np.mean([r[4] for r in with_cut]):.0f}",
             f"{sum(r[0] for r in without)}/{episodes}",
             f"{sum(r[1] for r in without)}/{episodes}",
+            f"{sum(r[2] for r in without)}/{episodes}",
         ]
         print(f"| {env_id} | " + " | ".join(row) + " |")
         env.close()
@@ -116,15 +122,41 @@ def terms_table(episodes: int) -> None:
     for env_id in EPISODE_IDS:
         env = gym.make(env_id)
         runs = [random_episode(env, seed, cut_off=True) for seed in range(episodes)]
-        sums = {name: np.array([run[2][name] for run in runs]) for name in env.unwrapped.reward_terms}
+        sums = {name: np.array([run[3][name] for run in runs]) for name in env.unwrapped.reward_terms}
         total = np.sum(list(sums.values()), axis=0)
-        print(f"\n{env_id} (mean length {np.mean([run[3] for run in runs]):.0f} steps)\n")
+        print(f"\n{env_id} (mean length {np.mean([run[4] for run in runs]):.0f} steps)\n")
         print("| term | mean | std |")
         print("| --- | --- | --- |")
         for name, values in sums.items():
             print(f"| `{name}` | {values.mean():.3f} | {values.std():.3f} |")
         print(f"| return | {total.mean():.3f} | {total.std():.3f} |")
         env.close()
+
+
+def scripted_table(episodes: int) -> None:
+    print(f"\nscripted push on AntPush-v0, {episodes} episodes (seeds 0-{episodes - 1})")
+    print("| controller | success | an ant fell | box moved along x (m): mean, min, max | box off the y axis (m), mean | "
+          "heading cos at the end, min | mean length |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    env = gym.make("AntPush-v0")
+    core = env.unwrapped
+    for name, balance in (("open loop", 0.0), ("heading balance 2", 2.0)):
+        controller = ScriptedPush(balance)
+        runs = []
+        for seed in range(episodes):
+            env.reset(seed=seed)
+            terminated = truncated = False
+            length = 0
+            while not (terminated or truncated):
+                _, _, terminated, truncated, info = env.step(controller(core))
+                length += 1
+            runs.append(
+                (info["is_success"], info["reward_fall"] < 0, *info["box_displacement"], info["box_heading_cos"], length)
+            )
+        success, fell, moved, off, heading, length = (np.array(column) for column in zip(*runs, strict=True))
+        print(f"| {name} | {success.sum()}/{episodes} | {fell.sum()}/{episodes} | {moved.mean():.2f}, {moved.min():.2f}, "
+              f"{moved.max():.2f} | {np.abs(off).mean():.2f} | {heading.min():.3f} | {length.mean():.0f} |")  # fmt: skip
+    env.close()
 
 
 def stability(env_id: str, n_episodes: int) -> dict[str, float]:
@@ -146,10 +178,11 @@ def stability(env_id: str, n_episodes: int) -> dict[str, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument("--sections", nargs="+", default=["speed", "falls", "terms", "stability"])
+    parser.add_argument("--sections", nargs="+", default=["speed", "falls", "terms", "scripted", "stability"])
     parser.add_argument("--steps", type=int, default=4000, help="env steps per throughput measurement")
     parser.add_argument("--repeats", type=int, default=3, help="throughput runs per env; the best is printed")
     parser.add_argument("--episodes", type=int, default=40, help="random-policy episodes per env")
+    parser.add_argument("--scripted-episodes", type=int, default=50, help="scripted-push episodes per controller")
     args = parser.parse_args()
     print(f"mujoco {mujoco.__version__}, gymnasium {gym.__version__}")
     if "speed" in args.sections:
@@ -163,6 +196,8 @@ def main() -> None:
         falls_table(args.episodes)
     if "terms" in args.sections:
         terms_table(args.episodes)
+    if "scripted" in args.sections:
+        scripted_table(args.scripted_episodes)
     if "stability" in args.sections:
         print(f"\nrandom policy, {args.episodes} episodes of {STEPS} steps, run on through falls")
         for env_id in SPEED_IDS:

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_sbd  # noqa: F401  (registers the ids)
-from sb3_sbd.envs.agents import check_layout, get_agents
+from sb3_sbd.envs.agents import check_layout, get_agents, get_meta_obs_indices
 from sb3_sbd.envs.ant import scene
 from sb3_sbd.envs.ant.move import DIRECTIONS
 from sb3_sbd.envs.ant.scripted import ScriptedPush, Trot
@@ -119,7 +119,8 @@ def test_push_agents_cover_robot_and_box_features_and_the_meta_input_leaves_out_
     core = make_core("AntPush-v0")
     used = np.sort(np.concatenate([agent.obs_indices for agent in core.agents]))
     np.testing.assert_array_equal(used, np.arange(94))
-    np.testing.assert_array_equal(core.meta_obs_indices, np.arange(94))
+    np.testing.assert_array_equal(get_meta_obs_indices(gym.make("AntPush-v0")), np.arange(94))
+    np.testing.assert_array_equal(get_meta_obs_indices(gym.make("AntMove-v0")), np.arange(47))  # not defined: all
     obs = core._get_obs()
     goal_features = np.concatenate([core._goal_position(k) - core.part_position(k) for k in range(2)])
     np.testing.assert_allclose(obs[94:], goal_features)

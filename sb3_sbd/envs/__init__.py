@@ -2,9 +2,9 @@
 
 from gymnasium.envs.registration import register, registry
 
-from sb3_sbd.envs.agents import AgentLayout, check_layout, get_agents
+from sb3_sbd.envs.agents import AgentLayout, check_layout, get_agents, get_meta_obs_indices
 
-__all__ = ["ENV_IDS", "AgentLayout", "check_layout", "get_agents", "register_envs"]
+__all__ = ["ENV_IDS", "AgentLayout", "check_layout", "get_agents", "get_meta_obs_indices", "register_envs"]
 
 # id -> (entry point, max_episode_steps, kwargs)
 _ENVS: dict[str, tuple[str, int, dict]] = {

@@ -69,6 +69,18 @@ def get_agents(env: gym.Env) -> tuple[AgentLayout, ...]:
     return tuple(agents)
 
 
+def get_meta_obs_indices(env: gym.Env) -> np.ndarray:
+    """
+    The observation indices that a policy coordinating the agents observes: the ``meta_obs_indices`` of the
+    unwrapped env where it defines them (``AntPush-v0``: the agents' features without the goal's, as the reference's
+    meta policy), else the whole observation.
+    """
+    indices = getattr(env.unwrapped, "meta_obs_indices", None)
+    if indices is None:
+        return np.arange(int(np.prod(env.observation_space.shape)))
+    return np.asarray(indices, dtype=np.int64)
+
+
 def check_layout(agents: Sequence[AgentLayout], obs_dim: int, action_dim: int) -> None:
     """Raise ``ValueError`` if the layout does not fit vectors of the given sizes or repeats a name."""
     names = [agent.name for agent in agents]

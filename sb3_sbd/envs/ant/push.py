@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -182,15 +183,20 @@ class AntPushEnv(AntEnv):
 
     def _reach(self) -> np.ndarray:
         """Per ant: distance from its torso to its box part's centre in the floor plane (m)."""
+        xpos, geom_xpos = self.data.xpos, self.data.geom_xpos
+        # math.dist on rows: numpy's norm costs more than the arithmetic on vectors this short
         return np.array(
-            [np.linalg.norm((ant.position(self.data) - self.part_position(k))[:2]) for k, ant in enumerate(self.ants)]
+            [math.dist(xpos[ant.torso, :2], geom_xpos[g, :2]) for ant, g in zip(self.ants, self._part_geoms, strict=True)]
         )
 
     def _box_goal_distance(self) -> float:
-        return float(np.linalg.norm(self.data.xpos[self._goal_body] - self.box_position()))
+        return math.dist(self.data.xpos[self._goal_body], self.data.xpos[self._box_body])
 
     def _part_goal_distances(self) -> np.ndarray:
-        return np.array([np.linalg.norm(self._goal_position(k) - self.part_position(k)) for k in range(2)])
+        geom_xpos = self.data.geom_xpos
+        return np.array(
+            [math.dist(geom_xpos[g], geom_xpos[p]) for g, p in zip(self._goal_geoms, self._part_geoms, strict=True)]
+        )
 
     def _heading_cos(self) -> float:
         """Cosine between the box's and the goal's forward vectors."""
