@@ -77,7 +77,7 @@ def get_meta_obs_indices(env: gym.Env) -> np.ndarray:
     """
     indices = getattr(env.unwrapped, "meta_obs_indices", None)
     if indices is None:
-        return np.arange(int(np.prod(env.observation_space.shape)))
+        return np.arange(gym.spaces.flatdim(env.observation_space))
     return np.asarray(indices, dtype=np.int64)
 
 

@@ -34,7 +34,7 @@ class AntEnv(MultiAgentMujocoEnv):
     :param agents: the agent layout
     :param observation_dim: size of the observation vector
     :param success_reward: the bonus paid once on success
-    :param ctrl_cost_weight: weight of the control cost on the applied (clipped) action
+    :param ctrl_cost_weight: weight of the control cost on the action clipped to [-1, 1]
     :param healthy_z_range: an ant whose torso height leaves this range has fallen: ``-FALL_PENALTY`` and the
         episode ends
     :param reset_noise_scale: half-width of the uniform noise on the start positions and velocities

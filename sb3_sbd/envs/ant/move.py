@@ -75,8 +75,9 @@ class AntMoveEnv(AntEnv):
     - ``reward_height``: -0.5 x |torso height - 0.6|
     - ``reward_block``: ``block_weight`` x block displacement along the direction (0 by default, as the
       reference computes this term and does not pay it; the paper's appendix pays 20 x)
-    - ``reward_ctrl``: -``ctrl_cost_weight`` (1e-3) x ||a||^2 of the applied action
+    - ``reward_ctrl``: -``ctrl_cost_weight`` (1e-3) x ||a||^2 of the action clipped to [-1, 1]
     - ``reward_fall``: -10 on the step the torso height leaves ``healthy_z_range``
+    - ``reward_success``: always 0 (the reference pays no success)
 
     **Start** (the reference's): the block at the origin with a uniform random heading; the ant in its standing
     pose, facing +x, 3-5 m behind the block along the direction and up to 5 m to either side, torso height 0.58;
@@ -88,7 +89,8 @@ class AntMoveEnv(AntEnv):
     the physics diverges (``info["physics_unstable"]``).
 
     **Action noise** (the reference's): with probability 0.1 per step the action gets uniform noise of half-width
-    0.01 before it is clipped and applied; ``action_noise=False`` turns it off.
+    0.01 before it is clipped and applied (the control cost is that of the policy's action); ``action_noise=False``
+    turns it off.
 
     ``info["is_success"]`` (not in the reference, which has no success test for this primitive): the torso has
     been at least ``success_distance`` along the direction from its start at some step of the episode. It is a

@@ -68,7 +68,7 @@ class AntPushEnv(AntEnv):
       ``success_distance`` of its goal
     - ``reward_upright_ant<k>``: 0.5 x cos(torso up axis, world z); ``reward_height_ant<k>``: -0.5 x |torso
       height - 0.6|
-    - ``reward_ctrl``: -``ctrl_cost_weight`` (1e-3) x ||a||^2 of the applied (clipped) action
+    - ``reward_ctrl``: -``ctrl_cost_weight`` (1e-3) x ||a||^2 of the action clipped to [-1, 1]
     - ``reward_fall``: -10 on the step either torso height leaves ``healthy_z_range``
     - ``reward_success``: 500 on the step of success
 
