@@ -22,7 +22,7 @@ from stable_baselines3.common.monitor import load_results
 from stable_baselines3.common.type_aliases import PolicyPredictor
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_sbd.primitives import as_primitive
+from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -252,3 +252,39 @@ def format_table(results: Mapping[str, Mapping[str, SuccessRate | SeedSummary]])
             cells.append("" if result is None else f"{result.mean:.3f} +- {result.std:.3f}")
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+class PrimitivePolicy:
+    """
+    A :class:`~sb3_sbd.primitives.FrozenPrimitive` behind SB3's ``predict``, so that :func:`evaluate_success` (SB3's
+    ``evaluate_policy``) runs it as it runs a SACSBD model: z is the recurrent state, and each episode's z is drawn
+    from N(0, I) with NumPy's global generator (as ``SACSBD.predict`` draws it), so an evaluation that seeds NumPy
+    sees the same z whichever of the two it runs. Nothing of a model file but the primitive's weights is used.
+
+    :param primitive: the primitive (deterministic: it has no stochastic actions)
+    """
+
+    def __init__(self, primitive: FrozenPrimitive) -> None:
+        self.primitive = primitive
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The primitive's action for a batch of observations, and the z used (pass it back as ``state``)."""
+        if not deterministic:
+            raise ValueError("A frozen primitive acts deterministically: evaluate it with deterministic=True")
+        obs = np.asarray(observation, dtype=np.float32).reshape(-1, self.primitive.obs_dim)
+        n, latent_dim = obs.shape[0], self.primitive.latent_dim
+        if state is None:
+            z = np.random.standard_normal((n, latent_dim)).astype(np.float32)
+        else:
+            z = np.array(state, dtype=np.float32).reshape(n, latent_dim)
+            if episode_start is not None:
+                restart = np.asarray(episode_start, dtype=bool).reshape(-1)
+                if restart.any():
+                    z[restart] = np.random.standard_normal((int(restart.sum()), latent_dim)).astype(np.float32)
+        return self.primitive.act(obs, z), z

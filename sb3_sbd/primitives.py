@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import json
 import pathlib
+import zipfile
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.save_util import load_from_zip_file
 from torch import nn
 
 from sb3_sbd.policies.discriminator import LOG_STD_MAX, LOG_STD_MIN
-from sb3_sbd.save_util import read_sacsbd_metadata
+from sb3_sbd.save_util import box_from_fields, read_sacsbd_metadata, read_zip_weights, readable_data
 
 if TYPE_CHECKING:
     from sb3_sbd.sac_sbd import SACSBD
@@ -53,6 +53,18 @@ class FrozenPrimitive:
             raise ValueError(f"Unsupported activation {activation!r}: frozen primitives support {sorted(_ACTIVATIONS)}")
         self.weights = _as_float64(weights)
         self.discriminator = _as_float64(discriminator) if discriminator else None
+        source = f" ({metadata['source']})" if metadata and metadata.get("source") else ""
+        _check_finite(self.weights, "actor", source)
+        _check_finite(self.discriminator or [], "discriminator", source)
+        if np.isnan(observation_space.low).any() or np.isnan(observation_space.high).any():
+            raise ValueError(f"Primitive{source}: its observation space bounds hold NaN: {observation_space}")
+        if not (np.isfinite(action_space.low).all() and np.isfinite(action_space.high).all()):
+            raise ValueError(
+                f"Primitive{source}: its action space bounds must be finite (the actor's tanh output is scaled to "
+                f"them), got {action_space}"
+            )
+        if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or latent_dim < 1:
+            raise ValueError(f"Primitive{source}: latent_dim must be a positive integer, got {latent_dim!r}")
         self.observation_space = observation_space
         self.action_space = action_space
         self.latent_dim = int(latent_dim)
@@ -151,23 +163,29 @@ class FrozenPrimitive:
     @classmethod
     def load(cls, path: str | pathlib.Path) -> FrozenPrimitive:
         """
-        Load a primitive from a SACSBD model zip (actor weights only are read into use) or from a file written by
-        :meth:`save` (``.npz``).
+        Load a primitive from a SACSBD model zip or from a file written by :meth:`save` (``.npz``). Neither runs code
+        from the file: of a zip, only the JSON fields and the policy weights (``torch.load(weights_only=True)``) are
+        read, and its pickled entries (schedules, classes, spaces) are skipped; the spaces are rebuilt from the
+        readable fields SB3 writes beside them.
         """
         path = pathlib.Path(path)
         if path.suffix == ".npz":
             return cls._load_npz(path)
-        read_sacsbd_metadata(path)
-        data, params, _ = load_from_zip_file(path, device="cpu")
-        assert data is not None
-        state_dict: dict[str, th.Tensor] = params["policy"]  # type: ignore[assignment]
-        policy_kwargs = data.get("policy_kwargs", {})
-        if policy_kwargs.get("use_sde", False):
+        data = readable_data(read_sacsbd_metadata(path))
+        policy_kwargs = data.get("policy_kwargs") or {}
+        if _is_true(data.get("use_sde")) or _is_true(policy_kwargs.get("use_sde")):
             raise ValueError(f"{path}: frozen primitives do not support gSDE actors (use_sde=True)")
-        activation = _activation_name(policy_kwargs.get("activation_fn", nn.ReLU))
+        latent_dim = data["latent_dim"]
+        if not isinstance(latent_dim, int) or isinstance(latent_dim, bool) or latent_dim < 1:
+            raise ValueError(f"{path}: its latent_dim is {latent_dim!r}, not a positive integer")
         info = {"diversity_coef": data["diversity_coef"], "num_timesteps": data.get("num_timesteps"), "source": str(path)}
         return cls.from_state_dict(
-            state_dict, data["observation_space"], data["action_space"], data["latent_dim"], activation, info
+            read_zip_weights(path),
+            box_from_fields(data.get("observation_space"), "observation_space", path),
+            box_from_fields(data.get("action_space"), "action_space", path),
+            latent_dim,
+            _activation_from_field(policy_kwargs.get("activation_fn", "ReLU"), path),
+            info,
         )
 
     def save(self, path: str | pathlib.Path) -> None:
@@ -203,13 +221,29 @@ class FrozenPrimitive:
                 disc = [(archive[f"dw{i}"], archive[f"db{i}"]) for i in range(header.get("n_discriminator_layers", 0))]
                 obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=np.float32)
                 act_space = spaces.Box(archive["act_low"], archive["act_high"], dtype=np.float32)
-        except (OSError, KeyError, json.JSONDecodeError) as e:
-            raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {e}") from e
-        return cls(weights, obs_space, act_space, header["latent_dim"], header["activation"], header["metadata"], disc or None)
+                latent_dim, activation, metadata = header["latent_dim"], header["activation"], header["metadata"]
+        except (OSError, EOFError, zipfile.BadZipFile, KeyError, TypeError, AttributeError, ValueError) as e:
+            raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {_npz_problem(e)}") from None
+        return cls(weights, obs_space, act_space, latent_dim, activation, metadata, disc or None)
 
     def __repr__(self) -> str:
         sizes = [w.shape[0] for w, _ in self.weights[:-1]]
         return f"FrozenPrimitive(obs={self.obs_dim}, z={self.latent_dim}, action={self.action_dim}, hidden={sizes})"
+
+
+def _check_finite(layers: list[tuple[np.ndarray, np.ndarray]], network: str, source: str) -> None:
+    for i, (w, b) in enumerate(layers):
+        if not (np.isfinite(w).all() and np.isfinite(b).all()):
+            raise ValueError(f"Primitive{source}: layer {i} of its {network} holds NaN or infinite weights")
+
+
+def _npz_problem(error: Exception) -> str:
+    """What was wrong with an ``.npz``, without NumPy's advice to load pickles (this loader never does)."""
+    if "pickle" in str(error):
+        return "it holds pickled objects, which are never loaded"
+    if isinstance(error, KeyError):
+        return f"it lacks the entry {error}"
+    return str(error) or type(error).__name__
 
 
 def _as_float64(layers: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -227,10 +261,24 @@ def _activation_name(activation_fn: type[nn.Module]) -> str:
     return activation_fn.__name__
 
 
+def _activation_from_field(field: Any, path: pathlib.Path) -> str:
+    """The activation's class name from the readable field SB3 writes for it (``"<class '...ReLU'>"``)."""
+    name = str(field).removeprefix("<class '").removesuffix("'>").rsplit(".", 1)[-1]
+    if name not in _ACTIVATIONS:
+        raise ValueError(f"{path}: unsupported activation {field!r}; frozen primitives support {sorted(_ACTIVATIONS)}")
+    return name
+
+
+def _is_true(field: Any) -> bool:
+    return field is True or field == "True"
+
+
 def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> FrozenPrimitive:
     """
-    A ``FrozenPrimitive`` from a path (SACSBD zip or ``.npz``), the name of a shipped primitive (e.g.
-    ``"jaco/pick-right"``, see :func:`sb3_sbd.shipped_primitives`), a SACSBD model, or a frozen primitive.
+    A ``FrozenPrimitive`` from a path (SACSBD zip or ``.npz``, read without running code from it, see
+    :meth:`FrozenPrimitive.load`), the name of a shipped primitive (e.g. ``"jaco/pick-right"``, see
+    :func:`sb3_sbd.shipped_primitives`; a string that names one is never read as a local file), a SACSBD model, or
+    a frozen primitive.
     """
     from sb3_sbd.sac_sbd import SACSBD
 
@@ -241,8 +289,9 @@ def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> Fr
     if isinstance(primitive, (str, pathlib.Path)):
         from sb3_sbd.shipped import load_primitive, shipped_primitives
 
-        if not pathlib.Path(primitive).exists() and str(primitive) in shipped_primitives():
-            return load_primitive(str(primitive))
+        # A name of a shipped primitive always means the shipped file, even where a local file has that name.
+        if isinstance(primitive, str) and primitive in shipped_primitives():
+            return load_primitive(primitive)
         return FrozenPrimitive.load(primitive)
     raise TypeError(
         f"Cannot make a primitive from {type(primitive).__name__}: give a path, a SACSBD model or a FrozenPrimitive"

@@ -1,14 +1,65 @@
-"""Checks on saved SACSBD zips, so that a corrupt or foreign file fails with a clear message."""
+"""
+Reading saved SB3 zips without running code: checks that a corrupt or foreign file fails with a clear message, and
+the readable part of a zip (its JSON without pickled entries, its weights as plain tensors) for everything that only
+needs a primitive or a run's step counts.
+
+SB3's own ``load`` unpickles the ``:serialized:`` entries of the zip's ``data`` (learning-rate schedules, spaces,
+classes), which runs whatever code the file's author put there: use it for files you trust only.
+"""
 
 from __future__ import annotations
 
+import io
 import json
 import pathlib
 import zipfile
 from typing import Any
 
+import numpy as np
+import torch as th
+from gymnasium import spaces
+
 #: Entries a SACSBD zip must contain.
 REQUIRED_ENTRIES = ("data", "policy.pth")
+
+_BOX_TYPES = ("<class 'gymnasium.spaces.box.Box'>", "<class 'gym.spaces.box.Box'>")
+
+
+def _zip_path(path: str | pathlib.Path) -> pathlib.Path:
+    path = pathlib.Path(path)
+    if not path.exists() and path.with_suffix(".zip").exists():
+        path = path.with_suffix(".zip")
+    if not path.is_file():
+        raise FileNotFoundError(f"No saved model at {path}")
+    return path
+
+
+def read_zip_json(path: str | pathlib.Path, required: tuple[str, ...] = ("data",)) -> dict[str, Any]:
+    """
+    The JSON ``data`` entry of a saved SB3 model, as written (pickled entries still serialized, never unpickled).
+
+    :param path: path of the ``.zip`` (the suffix may be left out, as with SB3's ``load``)
+    :param required: entries the zip must contain
+    :raises FileNotFoundError: when there is no such file
+    :raises ValueError: when the file is not a zip, lacks the entries or its data is not JSON
+    """
+    path = _zip_path(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+            missing = [entry for entry in required if entry not in names]
+            if missing:
+                raise ValueError(f"{path} is not a Stable-Baselines3 model zip: it lacks {missing}")
+            raw = archive.read("data")
+    except (zipfile.BadZipFile, EOFError, OSError) as e:
+        raise ValueError(f"{path} is not a valid zip file (corrupt or not a saved model): {e}") from e
+    try:
+        data = json.loads(raw.decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path} is corrupt: its 'data' entry is not valid JSON ({e})") from e
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is corrupt: its 'data' entry is not a JSON object")
+    return data
 
 
 def read_sacsbd_metadata(path: str | pathlib.Path) -> dict[str, Any]:
@@ -20,24 +71,99 @@ def read_sacsbd_metadata(path: str | pathlib.Path) -> dict[str, Any]:
     :raises FileNotFoundError: when there is no such file
     :raises ValueError: when the file is not a zip, lacks SB3's entries, or was not saved by SACSBD
     """
-    path = pathlib.Path(path)
-    if not path.exists() and path.with_suffix(".zip").exists():
-        path = path.with_suffix(".zip")
-    if not path.is_file():
-        raise FileNotFoundError(f"No saved model at {path}")
-    try:
-        with zipfile.ZipFile(path) as archive:
-            names = set(archive.namelist())
-            missing = [entry for entry in REQUIRED_ENTRIES if entry not in names]
-            if missing:
-                raise ValueError(f"{path} is not a Stable-Baselines3 model zip: it lacks {missing}")
-            try:
-                data = json.loads(archive.read("data").decode())
-            except (UnicodeDecodeError, json.JSONDecodeError) as e:
-                raise ValueError(f"{path} is corrupt: its 'data' entry is not valid JSON ({e})") from e
-    except zipfile.BadZipFile as e:
-        raise ValueError(f"{path} is not a valid zip file (corrupt or not a saved model): {e}") from e
+    data = read_zip_json(path, REQUIRED_ENTRIES)
     if "latent_dim" not in data or "diversity_coef" not in data:
-        module = data.get("policy_class", {}).get("__module__", "an unknown library")
+        policy_class = data.get("policy_class")
+        module = policy_class.get("__module__") if isinstance(policy_class, dict) else None
+        module = module or "an unknown library"
         raise ValueError(f"{path} was not saved by SACSBD (its policy comes from {module}); load it with its own class")
     return data
+
+
+def readable_data(data: dict[str, Any]) -> dict[str, Any]:
+    """
+    ``data`` with every pickled payload dropped: an entry SB3 had to pickle keeps only the readable fields SB3 wrote
+    beside it (``:type:`` and the object's first-level attributes, as JSON or as their ``str``).
+    """
+    return {
+        key: {k: v for k, v in value.items() if k != ":serialized:"} if isinstance(value, dict) else value
+        for key, value in data.items()
+    }
+
+
+def box_from_fields(fields: Any, what: str, path: str | pathlib.Path) -> spaces.Box:
+    """
+    Rebuild a gymnasium ``Box`` from the readable fields SB3 writes beside its pickled copy (``dtype``, ``_shape``,
+    ``low`` and ``high`` as NumPy prints them). NumPy prints at most 8 decimals, so bounds with more digits come back
+    rounded to them; bounds such as +-1, +-2 or +-inf come back exactly.
+
+    :param fields: the readable fields of the space's entry (see :func:`readable_data`)
+    :param what: which space, for messages (``"observation_space"``)
+    :param path: the file, for messages
+    :raises ValueError: when the entry is not a Box or its fields cannot be read
+    """
+    if not isinstance(fields, dict) or fields.get(":type:") not in _BOX_TYPES:
+        kind = fields.get(":type:") if isinstance(fields, dict) else type(fields).__name__
+        raise ValueError(f"{path}: its {what} is not a gymnasium Box ({kind}); primitives need Box spaces")
+    try:
+        shape = tuple(int(n) for n in fields["_shape"])
+        dtype = np.dtype(str(fields["dtype"]))
+        bounds = [_printed_array(fields[key], shape) for key in ("low", "high")]
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{path}: the readable fields of its {what} cannot be read back ({e})") from e
+    if any(np.isnan(bound).any() for bound in bounds):
+        raise ValueError(f"{path}: the bounds of its {what} hold NaN")
+    return spaces.Box(bounds[0].astype(dtype), bounds[1].astype(dtype), shape=shape, dtype=dtype)  # type: ignore[arg-type]
+
+
+def _printed_array(text: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """An array from the way ``str(ndarray)`` prints it (numbers in nested brackets)."""
+    if isinstance(text, (int, float)):
+        return np.full(shape, float(text))
+    if not isinstance(text, str):
+        raise TypeError(f"expected the printed array, got {type(text).__name__}")
+    if "..." in text:
+        raise ValueError("NumPy summarized the array when it was saved (over 1000 entries)")
+    values = np.array([float(token) for token in text.replace("[", " ").replace("]", " ").split()], dtype=np.float64)
+    if values.size != int(np.prod(shape)):
+        raise ValueError(f"{values.size} values for shape {shape}")
+    return values.reshape(shape)
+
+
+def read_zip_weights(path: str | pathlib.Path, entry: str = "policy.pth") -> dict[str, th.Tensor]:
+    """
+    A state dict of a saved SB3 zip, read with ``torch.load(weights_only=True)``: plain tensors only, no objects.
+
+    :param path: the zip
+    :param entry: the ``.pth`` entry (``policy.pth``: the policy's networks)
+    :raises ValueError: when the entry is missing or holds anything but tensors
+    """
+    path = _zip_path(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            raw = archive.read(entry)
+    except KeyError as e:
+        raise ValueError(f"{path} has no {entry} entry") from e
+    except (zipfile.BadZipFile, EOFError, OSError) as e:
+        raise ValueError(f"{path} is not a valid zip file (corrupt or not a saved model): {e}") from e
+    try:
+        state_dict = th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises UnpicklingError, RuntimeError, EOFError... with advice to unpickle anyway
+        raise ValueError(f"{path}: its {entry} is not a plain tensor file ({type(e).__name__}); it was not loaded") from None
+    if not isinstance(state_dict, dict) or not all(isinstance(v, th.Tensor) for v in state_dict.values()):
+        raise ValueError(f"{path}: its {entry} is not a state dict of tensors")
+    return state_dict
+
+
+def training_progress(path: str | pathlib.Path) -> tuple[int | None, int | None]:
+    """
+    The env steps a saved model reached and the target of the ``learn`` call that saved it (``num_timesteps`` and
+    ``_total_timesteps`` of its JSON data, read without unpickling anything); None where the file does not say.
+    A model saved after an interrupted ``learn`` (RL Zoo saves one on Ctrl-C) has reached < target.
+    """
+    data = read_zip_json(path)
+    reached, target = data.get("num_timesteps"), data.get("_total_timesteps")
+    return (
+        reached if isinstance(reached, int) and not isinstance(reached, bool) else None,
+        target if isinstance(target, int) and not isinstance(target, bool) else None,
+    )

@@ -1,6 +1,8 @@
 """
 Ship a trained primitive: evaluate an RL Zoo run of ``sac_sbd``, write its actor and discriminator weights to
-``sb3_sbd/assets/primitives/<name>.npz`` and its manifest entry.
+``sb3_sbd/assets/primitives/<name>.npz`` and its manifest entry. The run's files are read without running code from
+them (see :meth:`sb3_sbd.FrozenPrimitive.load`), and a run that stopped before its target is refused unless its
+model file is named with ``--checkpoint``.
 
     python -m sb3_sbd.ship runs/primitives/sac_sbd/JacoPick-v0_1 --name jaco/pick-right --episodes 100
 """
@@ -19,9 +21,10 @@ import pandas as pd
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
-from sb3_sbd.evaluation import evaluate_success
+from sb3_sbd.envs.agents import get_agents
+from sb3_sbd.evaluation import PrimitivePolicy, evaluate_success
 from sb3_sbd.primitives import FrozenPrimitive
-from sb3_sbd.sac_sbd import SACSBD
+from sb3_sbd.save_util import read_zip_json
 from sb3_sbd.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
 from sb3_sbd.zoo import read_run
 
@@ -34,8 +37,11 @@ def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str,
 
     :param run_dir: the run folder
     :param checkpoint: a model file of the run other than its final one (e.g. ``rl_model_30000_steps.zip``)
+    :raises ValueError: when the final model did not reach its training target (an interrupted run)
     """
     run = read_run(run_dir, checkpoint)
+    if checkpoint is None:
+        run.check_finished()
     monitors = sorted(run_dir.glob("*.monitor.csv"))
     seconds = float(pd.read_csv(monitors[0], skiprows=1)["t"].iloc[-1]) if monitors else None
     return {
@@ -45,6 +51,7 @@ def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str,
         "model": run.model,
         "seconds": seconds,
         "demonstrations": _demonstrations(run.config),
+        "learning_rate": run.config.get("learning_rate"),
     }
 
 
@@ -67,12 +74,17 @@ def ship(
     """Evaluate the run's final model (or ``checkpoint``), write the primitive file and its manifest entry; return it."""
     out_dir = out_dir or PRIMITIVES_DIR
     facts = run_facts(run_dir, checkpoint)
-    model = SACSBD.load(facts["model"], device="cpu")
+    primitive = FrozenPrimitive.load(facts["model"])
     env = Monitor(gym.make(facts["env_id"], **facts["env_kwargs"]))
+    primitive.metadata.pop("source", None)  # a path on the machine that shipped it
+    primitive.metadata.update(env_id=facts["env_id"], env_kwargs=facts["env_kwargs"])
+    agents = get_agents(env) if hasattr(env.unwrapped, "agents") else ()
+    if len(agents) == 1:  # the agent it was trained for: HierarchicalSkillEnv refuses it on the env's other agents
+        primitive.metadata["agent"] = agents[0].name
     env.reset(seed=seed)
-    np.random.seed(seed)  # predict() draws each episode's z from NumPy's global generator
-    result = evaluate_success(model, env, n_eval_episodes=episodes, deterministic=True)  # type: ignore[arg-type]
-    primitive = FrozenPrimitive.from_model(model, metadata={"env_id": facts["env_id"], "env_kwargs": facts["env_kwargs"]})
+    np.random.seed(seed)  # the z of each episode comes from NumPy's global generator, as SACSBD.predict draws it
+    policy = PrimitivePolicy(primitive)
+    result = evaluate_success(policy, env, n_eval_episodes=episodes, deterministic=True)  # type: ignore[arg-type]
     path = out_dir / f"{name}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     primitive.save(path)
@@ -81,12 +93,13 @@ def ship(
         "sha256": file_sha256(path),
         "env_id": facts["env_id"],
         "env_kwargs": facts["env_kwargs"],
-        "diversity_coef": model.diversity_coef,
-        "latent_dim": model.latent_dim,
-        "steps": model.num_timesteps,
+        "agent": primitive.metadata.get("agent"),
+        "diversity_coef": primitive.metadata["diversity_coef"],
+        "latent_dim": primitive.latent_dim,
+        "steps": primitive.metadata["num_timesteps"],
         "checkpoint": facts["model"].name,
         "seed": facts["seed"],
-        "learning_rate": float(model.lr_schedule(1.0)),
+        "learning_rate": _initial_learning_rate(facts["learning_rate"], facts["model"]),
         "demonstrations": facts["demonstrations"],
         "training_time_s": facts["seconds"],
         "success_rate": result.mean,
@@ -96,10 +109,26 @@ def ship(
         "versions": {"sb3-sbd": sb3_sbd.__version__, **{p: importlib.metadata.version(p) for p in VERSIONED}},
     }
     manifest_path = out_dir / MANIFEST.name
-    manifest = read_manifest(manifest_path)
+    manifest = read_manifest(manifest_path, missing_ok=True)
     manifest[name] = entry
     manifest_path.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
     return entry
+
+
+def _initial_learning_rate(configured: Any, model: pathlib.Path) -> float | None:
+    """
+    The learning rate at the start of training: the run's config (a number, or RL Zoo's ``"lin_3e-4"``), else the
+    number in the model's JSON (None where neither says).
+    """
+    if isinstance(configured, str) and configured.startswith("lin_"):
+        configured = configured.removeprefix("lin_")
+    for value in (configured, read_zip_json(model).get("learning_rate")):
+        if isinstance(value, (int, float, str)) and not isinstance(value, bool):
+            try:
+                return float(value)
+            except ValueError:
+                continue
+    return None
 
 
 def main() -> None:

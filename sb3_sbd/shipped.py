@@ -18,10 +18,27 @@ def file_sha256(path: pathlib.Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def read_manifest(path: pathlib.Path | None = None) -> dict[str, dict[str, Any]]:
-    """The manifest: primitive name -> env id, diversity coefficient, steps, seed, success rate, versions, file."""
+def read_manifest(path: pathlib.Path | None = None, missing_ok: bool = False) -> dict[str, dict[str, Any]]:
+    """
+    The manifest: primitive name -> env id, agent, diversity coefficient, steps, seed, success rate, versions, file.
+
+    :param path: the manifest (default: the package's)
+    :param missing_ok: return an empty manifest when the file does not exist (``ship`` starting a new folder)
+    :raises FileNotFoundError: when the manifest is missing (the package's: the installation is incomplete)
+    :raises ValueError: when it is not a JSON object of entries
+    """
     path = path or MANIFEST
-    return json.loads(path.read_text()) if path.exists() else {}
+    if not path.is_file():
+        if missing_ok:
+            return {}
+        raise FileNotFoundError(f"The manifest of the shipped primitives is missing: {path} (reinstall sb3-sbd)")
+    try:
+        manifest = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"The manifest {path} is not valid JSON: {e}") from None
+    if not isinstance(manifest, dict) or not all(isinstance(entry, dict) for entry in manifest.values()):
+        raise ValueError(f"The manifest {path} is not a JSON object of primitive entries")
+    return manifest
 
 
 def shipped_primitives() -> list[str]:
@@ -38,12 +55,18 @@ def _checked(name: str) -> tuple[pathlib.Path, dict[str, Any]]:
     manifest = read_manifest()
     if name not in manifest:
         raise KeyError(f"No shipped primitive {name!r}; shipped: {sorted(manifest) or 'none'}")
-    path = PRIMITIVES_DIR / manifest[name]["file"]
+    entry = manifest[name]
+    if not isinstance(entry.get("file"), str) or not isinstance(entry.get("sha256"), str):
+        raise ValueError(f"The manifest entry of {name!r} lacks its file or sha256")
+    root = PRIMITIVES_DIR.resolve()
+    path = (root / entry["file"]).resolve()
+    if not path.is_relative_to(root):
+        raise ValueError(f"The manifest entry of {name!r} names {entry['file']!r}, which is outside {root}")
     if not path.is_file():
         raise FileNotFoundError(f"Shipped primitive {name!r} is listed in the manifest but {path} is missing")
-    if file_sha256(path) != manifest[name]["sha256"]:
+    if file_sha256(path) != entry["sha256"]:
         raise ValueError(f"{path} does not match its manifest entry (checksum differs): the file is corrupt or stale")
-    return path, manifest[name]
+    return path, entry
 
 
 def load_primitive(name: str) -> FrozenPrimitive:
@@ -54,4 +77,6 @@ def load_primitive(name: str) -> FrozenPrimitive:
     path, entry = _checked(name)
     primitive = FrozenPrimitive.load(path)
     primitive.metadata["manifest"] = entry
+    if entry.get("agent") is not None:
+        primitive.metadata.setdefault("agent", entry["agent"])
     return primitive

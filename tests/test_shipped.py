@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+from collections import OrderedDict
 
 import gymnasium as gym
 import numpy as np
@@ -56,8 +57,8 @@ def test_ship_a_checkpoint_and_record_the_demonstrations(zoo_run, tmp_path):
     model = sb3_sbd.SACSBD.load(zoo_run / "JacoPick-v0.zip")
     model.save(zoo_run / "rl_model_100_steps.zip")
     demos = {"controller": "sb3_sbd.envs.jaco.scripted.ScriptedPick", "episodes": 200, "bc_anchor_steps": 50}
-    config = [["callback", [{"sb3_sbd.demonstrations.DemonstrationCallback": demos}]], ["learning_rate", 3e-5]]
-    (zoo_run / "JacoPick-v0" / "config.yml").write_text(yaml.dump(config))
+    config = OrderedDict([("callback", [{"sb3_sbd.demonstrations.DemonstrationCallback": demos}]), ("learning_rate", 3e-5)])
+    (zoo_run / "JacoPick-v0" / "config.yml").write_text(yaml.dump(config))  # tagged as RL Zoo writes it
     entry = ship(zoo_run, "jaco/x", episodes=1, seed=0, out_dir=tmp_path, checkpoint="rl_model_100_steps.zip")
     assert entry["checkpoint"] == "rl_model_100_steps.zip" and entry["demonstrations"] == demos
     with pytest.raises(FileNotFoundError, match=r"rl_model_9_steps\.zip is missing; the run's checkpoints"):
