@@ -232,11 +232,14 @@ def load_meta_run(run_dir: str | pathlib.Path, model_file: str | None = None) ->
 
     :param run_dir: the run folder
     :param model_file: a model file of the run other than its final ``<env>.zip`` (e.g. ``best_model.zip``)
+    :raises ValueError: when the final model did not reach its training target (an interrupted run)
     """
     from rl_zoo3.utils import get_wrapper_class
     from stable_baselines3 import PPO
 
     run = read_run(run_dir, model_file)
+    if model_file is None:
+        run.check_finished()
     wrapper = get_wrapper_class(run.config)
     if wrapper is None:
         raise ValueError(f"{run_dir} is not a run of a modular method: its config has no env_wrapper")

@@ -23,10 +23,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import yaml
 
 from sb3_sbd.evaluation import SeedSummary, SuccessRate, format_table, plot_success_curves, primitive_training_steps
 from sb3_sbd.methods import METHODS, TASKS, primitive_paths
+from sb3_sbd.safe_yaml import load_yaml
+from sb3_sbd.save_util import training_progress
 
 _RUN = re.compile(r"^(?P<task>.+)_(?P<id>\d+)(_[0-9a-f-]{36})?$")
 
@@ -59,6 +60,19 @@ def last_evaluation(run: pathlib.Path) -> SuccessRate:
         return SuccessRate(data["successes"][-1].astype(bool), data["results"][-1], data["ep_lengths"][-1])
 
 
+def check_finished(run: pathlib.Path, task: str) -> None:
+    """
+    :raises ValueError: when the run has no final model or its final model did not reach the training target (RL Zoo
+        saves one on Ctrl-C too, and its last evaluation is then not the final policy's)
+    """
+    model = run / f"{task}.zip"
+    if not model.is_file():
+        raise ValueError(f"no final model {model.name}: the run did not finish")
+    reached, target = training_progress(model)
+    if reached is None or target is None or reached < target:
+        raise ValueError(f"its final model stopped at {reached} of {target} steps: the run was interrupted")
+
+
 def collect_runs(log_folder: str | pathlib.Path) -> Runs:
     """
     Find the runs laid out as ``<log_folder>/<method>/<algo>/<task>_<n>/`` (the runner's layout).
@@ -79,7 +93,9 @@ def collect_runs(log_folder: str | pathlib.Path) -> Runs:
                 runs.skipped.append(f"{run}: not a run of one of the tasks {', '.join(TASKS)}")
                 continue
             try:
-                row.setdefault(match["task"], []).append((run, last_evaluation(run)))
+                result = last_evaluation(run)
+                check_finished(run, match["task"])
+                row.setdefault(match["task"], []).append((run, result))
             except ValueError as e:
                 runs.skipped.append(f"{run}: {e}")
         if row:
@@ -92,8 +108,9 @@ def charged_steps(run: pathlib.Path, task: str) -> int:
     config = run / task / "config.yml"
     if not config.is_file():
         return 0
-    # RL Zoo writes the config as an OrderedDict; it reads it back with the same loader (rl_zoo3.utils).
-    entry = dict(yaml.load(config.read_text(), Loader=yaml.UnsafeLoader))
+    entry = load_yaml(config)  # RL Zoo's python tags read as plain data, nothing constructed
+    if not isinstance(entry, dict):
+        raise ValueError(f"{config} is not a YAML mapping")
     paths = primitive_paths(entry)
     return primitive_training_steps(paths) if paths else 0
 

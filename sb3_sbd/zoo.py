@@ -17,10 +17,11 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
-import yaml
-
+from sb3_sbd import checkpoints
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.sac_sbd import SACSBD
+from sb3_sbd.safe_yaml import load_yaml
+from sb3_sbd.save_util import training_progress
 
 #: Algorithms sb3-sbd adds to RL Zoo, by the name ``--algo`` takes.
 ZOO_ALGOS = {"sac_sbd": SACSBD, "joint_sbd": JointSBD}
@@ -42,23 +43,43 @@ def default_config(algo: str) -> pathlib.Path:
 @dataclass(frozen=True)
 class ZooRun:
     """
-    A finished RL Zoo run folder (``<log-folder>/<algo>/<env>_<n>/``).
+    An RL Zoo run folder (``<log-folder>/<algo>/<env>_<n>/``) and the model file asked for.
 
     :param env_id: the run's env
     :param args: its command-line arguments (``<env>/args.yml``)
     :param config: its hyperparameters (``<env>/config.yml``; empty if the file is missing)
     :param model: the model file asked for (the final ``<env>.zip`` by default)
+    :param reached: env steps the model had taken when it was saved (None if its file does not say)
+    :param target: the steps its training was asked for (None if its file does not say)
     """
 
     env_id: str
     args: dict[str, Any]
     config: dict[str, Any]
     model: pathlib.Path
+    reached: int | None = None
+    target: int | None = None
+
+    @property
+    def finished(self) -> bool:
+        """Whether the model reached its training target (False for an interrupted run's final save)."""
+        return self.reached is not None and self.target is not None and self.reached >= self.target
+
+    def check_finished(self) -> None:
+        """
+        :raises ValueError: when the model did not reach its target (RL Zoo saves the final model on Ctrl-C too)
+        """
+        if not self.finished:
+            raise ValueError(
+                f"{self.model} stopped at {self.reached} of {self.target} steps: the run was interrupted. Resume it "
+                f"(rl_zoo3 train ... -i <its last checkpoint>) or name the file explicitly to use it as it is"
+            )
 
 
 def read_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> ZooRun:
     """
-    Read an RL Zoo run folder.
+    Read an RL Zoo run folder, without running code from it: its YAML files are read as plain data
+    (:func:`sb3_sbd.safe_yaml.load_yaml`) and the model's step counts from its zip's JSON.
 
     :param run_dir: the run folder
     :param model_file: a model file of the run other than its final ``<env>.zip`` (e.g. ``rl_model_30000_steps.zip``)
@@ -69,16 +90,26 @@ def read_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> ZooR
     args_files = list(run_dir.glob("*/args.yml"))
     if len(args_files) != 1:
         raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
-    args = dict(yaml.load(args_files[0].read_text(), Loader=yaml.UnsafeLoader))
+    args = _yaml_dict(args_files[0])
     config_file = args_files[0].parent / "config.yml"
-    config = dict(yaml.load(config_file.read_text(), Loader=yaml.UnsafeLoader)) if config_file.is_file() else {}
+    config = _yaml_dict(config_file) if config_file.is_file() else {}
+    if not isinstance(args.get("env"), str):
+        raise ValueError(f"{args_files[0]} does not name the run's env")
     model = run_dir / (model_file or f"{args['env']}.zip")
     if not model.is_file():
         if model_file:
             found = sorted(path.name for path in run_dir.glob("*.zip"))
             raise FileNotFoundError(f"{model} is missing; the run's checkpoints: {found}")
         raise FileNotFoundError(f"{model} is missing: the run has not finished (its checkpoints are rl_model_*.zip)")
-    return ZooRun(args["env"], args, config, model)
+    reached, target = training_progress(model)
+    return ZooRun(args["env"], args, config, model, reached, target)
+
+
+def _yaml_dict(path: pathlib.Path) -> dict[str, Any]:
+    data = load_yaml(path)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a YAML mapping")
+    return data
 
 
 def register_algos(utils_module: ModuleType | None = None) -> None:
@@ -112,3 +143,36 @@ def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> No
 
     __init__._sb3_sbd_patched = True  # type: ignore[attr-defined]
     manager_cls.__init__ = __init__
+    _patch_resume(manager_cls)
+
+
+def _patch_resume(manager_cls: Any) -> None:
+    """
+    Resume runs with sb3-sbd's checkpoints (see :mod:`sb3_sbd.checkpoints`): ``-i`` of a checkpoint, or of any model
+    of sb3-sbd's algorithms, loads no replay buffer but the checkpoint's own and trains on to the run's target; a
+    Ctrl-C leaves a checkpoint; checkpoint callbacks of the yml save into the run folder.
+    """
+    original_load, original_learn, original_callbacks = (
+        manager_cls._load_pretrained_agent,
+        manager_cls.learn,
+        manager_cls.create_callbacks,
+    )
+
+    @functools.wraps(original_load)
+    def _load_pretrained_agent(self: Any, hyperparams: dict[str, Any], env: Any) -> Any:
+        if self.algo in ZOO_ALGOS or checkpoints.read_checkpoint_record(self.trained_agent) is not None:
+            return checkpoints.zoo_load_pretrained(self, hyperparams, env)
+        return original_load(self, hyperparams, env)
+
+    @functools.wraps(original_learn)
+    def learn(self: Any, model: Any) -> None:
+        checkpoints.zoo_learn(original_learn, self, model)
+
+    @functools.wraps(original_callbacks)
+    def create_callbacks(self: Any) -> None:
+        original_callbacks(self)
+        checkpoints.zoo_set_checkpoint_paths(self)
+
+    manager_cls._load_pretrained_agent = _load_pretrained_agent
+    manager_cls.learn = learn
+    manager_cls.create_callbacks = create_callbacks

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import zipfile
 from collections import OrderedDict
 
 import numpy as np
@@ -16,11 +17,22 @@ from sb3_sbd.primitives import FrozenPrimitive
 
 
 def fake_run(
-    root: pathlib.Path, method: str, task: str, run_id: int, evaluations: list[list[bool]], config: dict | None = None
+    root: pathlib.Path,
+    method: str,
+    task: str,
+    run_id: int,
+    evaluations: list[list[bool]],
+    config: dict | None = None,
+    steps: tuple[int, int] = (1000, 1000),
 ) -> pathlib.Path:
-    """A run folder as RL Zoo writes it: evaluations.npz, a monitor file with is_success, the saved config."""
+    """
+    A run folder as RL Zoo writes it: evaluations.npz, a monitor file with is_success, the saved config, and a final
+    model whose JSON says it reached ``steps[0]`` of ``steps[1]`` (only those fields: the table reads nothing else).
+    """
     run = root / method / methods.METHODS[method].algo / f"{task}_{run_id}"
     (run / task).mkdir(parents=True)
+    with zipfile.ZipFile(run / f"{task}.zip", "w") as archive:
+        archive.writestr("data", json.dumps({"num_timesteps": steps[0], "_total_timesteps": steps[1]}))
     successes = np.array(evaluations, dtype=bool)
     np.savez(
         run / "evaluations.npz",
@@ -73,6 +85,19 @@ def test_table_rows(logs: pathlib.Path, tmp_path: pathlib.Path, capsys) -> None:
         assert f"![learning curves](results_{task}.png)" in text
     err = capsys.readouterr().err
     assert "JacoPickPushPlace-v0_3: no evaluations.npz" in err and "Pendulum-v1_1: not a run of one of the tasks" in err
+
+
+def test_interrupted_and_killed_runs_are_left_out(logs: pathlib.Path, capsys) -> None:
+    """RL Zoo saves a final model on Ctrl-C, and a killed run leaves its evaluations: neither is a finished run."""
+    fake_run(logs, "rl", "AntPush-v0", 1, [[True] * 4], steps=(2500, 4000))
+    killed = fake_run(logs, "rl", "AntPush-v0", 2, [[True] * 4])
+    (killed / "AntPush-v0.zip").unlink()
+    runs = table.collect_runs(logs)
+    assert "AntPush-v0" not in runs.results["rl"], "only the two finished Pick-Push-Place runs of RL count"
+    assert len(runs.results["rl"]["JacoPickPushPlace-v0"]) == 2
+    skipped = "\n".join(runs.skipped)
+    assert "AntPush-v0_1: its final model stopped at 2500 of 4000 steps: the run was interrupted" in skipped
+    assert "AntPush-v0_2: no final model AntPush-v0.zip: the run did not finish" in skipped
 
 
 def test_modular_runs_are_charged_their_primitives_once(logs: pathlib.Path) -> None:
