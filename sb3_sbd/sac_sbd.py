@@ -80,6 +80,8 @@ class SACSBD(SAC):
             raise ValueError(f"latent_dim must be a positive integer, got {latent_dim!r}")
         if bonus_mode not in ("collection", "relabel"):
             raise ValueError(f"bonus_mode must be 'collection' or 'relabel', got {bonus_mode!r}")
+        if not isinstance(diversity_coef, (int, float, np.number)) or isinstance(diversity_coef, bool):
+            raise ValueError(f"diversity_coef must be a number, got {type(diversity_coef).__name__} {diversity_coef!r}")
         if not np.isfinite(diversity_coef) or diversity_coef < 0:
             raise ValueError(f"diversity_coef must be a finite number >= 0, got {diversity_coef!r}")
         if not discriminator_gradient_steps > 0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import pathlib
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, SupportsFloat, Union
@@ -53,6 +54,10 @@ class HierarchicalSkillEnv(gym.Wrapper):
     :param behavior: whether the meta policy chooses the behavior embeddings (False: the Modular baseline)
     :param latent_bound: bound of every entry of z in the action space (z is clipped to it); 3 is three standard
         deviations of the prior N(0, I) the primitives were trained with
+    :param allow_other_agents: let a primitive act for another agent of the env than the one it was trained for
+        (a right-arm primitive on the left arm). By default a primitive whose metadata names an agent of this env
+        (``metadata["agent"]``, written by ``sb3_sbd.ship`` and kept in the manifest) is refused on the others; a
+        primitive of an agent the env does not have (``"ant"`` in a two-ant env) is accepted for any agent.
     """
 
     def __init__(
@@ -62,6 +67,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
         skill_interval: int = 1,
         behavior: bool = True,
         latent_bound: float = 3.0,
+        allow_other_agents: bool = False,
     ) -> None:
         super().__init__(env)
         if not isinstance(skill_interval, (int, np.integer)) or skill_interval < 1:
@@ -83,6 +89,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
             )
         self.skill_interval = int(skill_interval)
         self.behavior = bool(behavior)
+        self.allow_other_agents = bool(allow_other_agents)
         self.skills: tuple[tuple[FrozenPrimitive, ...], ...] = tuple(
             tuple(as_primitive(p) for p in primitives[name]) for name in names
         )
@@ -109,9 +116,16 @@ class HierarchicalSkillEnv(gym.Wrapper):
 
     def _check_primitives(self) -> None:
         reference = self.skills[0][0].latent_dim
+        agent_names = {agent.name for agent in self.agents}
         for agent, agent_skills, names in zip(self.agents, self.skills, self.skill_names, strict=True):
             for k, (primitive, name) in enumerate(zip(agent_skills, names, strict=True)):
                 where = f"Agent {agent.name!r}, skill {k} ({name})"
+                trained_for = primitive.metadata.get("agent")
+                if trained_for in agent_names and trained_for != agent.name and not self.allow_other_agents:
+                    raise ValueError(
+                        f"{where}: the primitive was trained for agent {trained_for!r}; pass allow_other_agents=True "
+                        "to let it act for another agent"
+                    )
                 for what, expected, actual in (
                     ("observation", (agent.obs_dim,), primitive.observation_space.shape),
                     ("action", (agent.action_dim,), primitive.action_space.shape),
@@ -129,11 +143,13 @@ class HierarchicalSkillEnv(gym.Wrapper):
     def _parse(self, action: Any) -> tuple[list[int], np.ndarray | None]:
         n_agents = len(self.agents)
         if self.behavior:
-            skills = np.asarray(action["skill"], dtype=np.int64).reshape(n_agents).tolist()
+            skills = _skill_indices(action["skill"], n_agents)
             latents = np.asarray(action["z"], dtype=np.float32).reshape(n_agents, self.latent_dim)
+            if not np.isfinite(latents).all():
+                raise ValueError(f"The behavior embeddings z of the meta action hold NaN or infinite values: {latents}")
             latents = np.minimum(np.maximum(latents, -self.latent_bound), self.latent_bound)
         else:
-            skills, latents = np.asarray(action, dtype=np.int64).reshape(n_agents).tolist(), None
+            skills, latents = _skill_indices(action, n_agents), None
         # plain Python on a few entries: cheaper than numpy, and this runs at every meta step
         if not all(0 <= skill < count for skill, count in zip(skills, self.skill_counts, strict=True)):
             raise ValueError(f"Skill indices {skills} outside the skill counts {list(self.skill_counts)}")
@@ -167,6 +183,8 @@ class HierarchicalSkillEnv(gym.Wrapper):
             for obs_indices, action_indices, act, z in chosen:
                 joint[action_indices] = act(obs[obs_indices], z)
             obs, reward, terminated, truncated, info = self.env.step(joint)
+            if not (np.isfinite(obs).all() and math.isfinite(float(reward))):
+                raise ValueError(f"The environment returned a NaN or infinite observation or reward (reward {reward})")
             total += float(reward)
             env_steps += 1
         self._obs = obs
@@ -177,13 +195,23 @@ class HierarchicalSkillEnv(gym.Wrapper):
         return obs, total, terminated, truncated, info
 
 
+def _skill_indices(skill: Any, n_agents: int) -> list[int]:
+    """Skill indices as ints; NaN, infinite or fractional entries are refused rather than truncated."""
+    values = np.asarray(skill).reshape(n_agents)
+    if values.dtype.kind not in "iu" and (
+        values.dtype.kind != "f" or not np.isfinite(values).all() or (values != np.round(values)).any()
+    ):
+        raise ValueError(f"Skill indices must be integers, got {values.tolist()}")
+    return values.astype(np.int64).tolist()
+
+
 class FlatHybridAction(gym.ActionWrapper):
     """
     Presents the ``Dict(skill, z)`` action space of :class:`HierarchicalSkillEnv` (``behavior=True``) to stock
     Stable-Baselines3 as a flat :class:`~sb3_sbd.policies.meta_policy.HybridBox`: the skill index of each agent
-    (a float, rounded and clipped here), then each agent's behavior embedding. Use it with
-    :class:`~sb3_sbd.policies.meta_policy.MetaPolicy`, whose distribution is categorical on the skill entries and
-    Gaussian on the rest (Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior
+    (a float, rounded and clipped here; NaN or infinite entries are refused), then each agent's behavior embedding.
+    Use it with :class:`~sb3_sbd.policies.meta_policy.MetaPolicy`, whose distribution is categorical on the skill
+    entries and Gaussian on the rest (Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior
     Diversification", ICLR 2020).
 
     :param env: an env with a ``Dict(skill=MultiDiscrete, z=Box(n_agents, latent_dim))`` action space
@@ -209,5 +237,7 @@ class FlatHybridAction(gym.ActionWrapper):
 
     def action(self, action: np.ndarray) -> dict[str, np.ndarray]:
         assert isinstance(self.action_space, HybridBox)
+        if not np.isfinite(action).all():  # rounding and clipping would turn a NaN skill into skill 0
+            raise ValueError(f"The flat meta action holds NaN or infinite values: {np.asarray(action).tolist()}")
         skills, latents = self.action_space.split(action)
         return {"skill": skills, "z": latents}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
@@ -13,7 +15,8 @@ class LatentVecEnv(VecEnvWrapper):
     """
     Draws a behavior embedding z ~ N(0, I) for each env at every episode start, keeps it for the whole episode and
     appends it to the observations. When an env auto-resets, its ``terminal_observation`` carries the old z and the
-    returned first observation of the next episode the new one.
+    returned first observation of the next episode the new one. An observation or reward that is NaN or infinite is
+    refused here, where it enters training, with the env and step that produced it.
 
     :param venv: the vectorized environment, with a flat Box observation space
     :param latent_dim: size of z
@@ -30,6 +33,14 @@ class LatentVecEnv(VecEnvWrapper):
         self._rng = np.random.default_rng(seed)
         return self.venv.seed(seed)
 
+    def get_rng_state(self) -> dict[str, Any]:
+        """The state of the z generator (plain data: a checkpoint stores it so that a resumed run draws on)."""
+        return dict(self._rng.bit_generator.state)
+
+    def set_rng_state(self, state: dict[str, Any]) -> None:
+        """Continue the z sequence from a state of :meth:`get_rng_state`."""
+        self._rng.bit_generator.state = state
+
     def _draw(self, n: int) -> np.ndarray:
         return self._rng.standard_normal((n, self.latent_dim)).astype(np.float32)
 
@@ -38,15 +49,26 @@ class LatentVecEnv(VecEnvWrapper):
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
+        _check_finite(obs, "observation", "reset()")  # type: ignore[arg-type]
         self.latents = self._draw(self.num_envs)
         return self._with_latents(obs)  # type: ignore[arg-type]
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
+        _check_finite(obs, "observation", "step()")  # type: ignore[arg-type]
+        _check_finite(rewards, "reward", "step()")
         for i in np.flatnonzero(dones):
             terminal = infos[i].get("terminal_observation")
             if terminal is not None:
+                if not np.isfinite(terminal).all():
+                    raise ValueError(f"The environment returned a NaN or infinite terminal observation (env index [{i}])")
                 infos[i]["terminal_observation"] = np.concatenate([terminal.astype(np.float32), self.latents[i]])
         if dones.any():
             self.latents[dones] = self._draw(int(dones.sum()))
         return self._with_latents(obs), rewards, dones, infos  # type: ignore[arg-type]
+
+
+def _check_finite(values: np.ndarray, what: str, where: str) -> None:
+    if not np.isfinite(values).all():
+        bad = sorted({int(i) for i in np.argwhere(~np.isfinite(values))[:, 0]})
+        raise ValueError(f"The environment returned a NaN or infinite {what} from {where} (env index {bad})")
