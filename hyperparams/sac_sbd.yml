@@ -14,6 +14,11 @@ default: &defaults
   gradient_steps: 50
   latent_dim: 5
   diversity_coef: 0.1
+  # Model and replay buffer every 10k steps, so that a killed run resumes with -i <run>/checkpoint_<n>_steps.zip
+  # losing at most 10k steps (sb3_sbd/checkpoints.py). A yml that sets its own `callback:` list replaces this one.
+  callback:
+    - sb3_sbd.checkpoints.ResumableCheckpointCallback:
+        save_freq: 10000
 
 JacoPick-v0:
   <<: *defaults

@@ -1,0 +1,392 @@
+"""
+Checkpoints that resume a training where it stopped: the model and its replay buffer, written together and
+atomically, and the RL Zoo side of resuming from them (``rl_zoo3 train ... -i <checkpoint>.zip``).
+
+A checkpoint is ``<prefix>_<steps>_steps.zip`` (SB3's model zip, which also records the checkpoint's step count,
+training target, replay-buffer file and the z generator's state in its JSON) and
+``<prefix>_<steps>_steps.replay_buffer.npz`` (the buffer's arrays, no pickles). Each file is written under a
+temporary name and renamed, the buffer first: a checkpoint exists once its zip does, and then its buffer is complete.
+A process killed at any moment leaves the previous checkpoint intact.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import pathlib
+from typing import Any, TypeVar
+
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from sb3_sbd.save_util import read_zip_json
+from sb3_sbd.wrappers.latent import LatentVecEnv
+
+FORMAT = "sb3-sbd-checkpoint-1"
+#: The model attribute that carries a checkpoint's record into the zip's JSON (removed again right after saving).
+RECORD = "sb3_sbd_checkpoint"
+_BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+_BUFFER_SUFFIX = ".replay_buffer.npz"
+
+SelfAlgorithm = TypeVar("SelfAlgorithm", bound=BaseAlgorithm)
+
+
+class ResumableCheckpointCallback(BaseCallback):
+    """
+    Every ``save_freq`` env steps, save the model and its replay buffer as one checkpoint (see the module docstring),
+    at the start of the next rollout: then every counted step is in the buffer and the previous rollout's gradient
+    steps are done, so a resumed run repeats nothing and skips nothing but the steps after the checkpoint. A kill
+    loses at most ``save_freq`` steps plus one rollout (one episode with ``train_freq=(1, "episode")``). The
+    callback also saves when training ends, and RL Zoo runs save one when Ctrl-C stops them (see
+    :func:`zoo_learn`).
+
+    In an RL Zoo yml (``hyperparams/sac_sbd.yml`` has it by default)::
+
+        callback:
+          - sb3_sbd.checkpoints.ResumableCheckpointCallback:
+              save_freq: 10000
+
+    and resume with ``rl_zoo3 train <same arguments> -i <run>/checkpoint_<steps>_steps.zip``. From Python, resume
+    with :func:`load_checkpoint` and ``model.learn(target - model.num_timesteps, reset_num_timesteps=False)``.
+
+    :param save_freq: env steps between checkpoints (``num_timesteps``, all envs together)
+    :param save_path: folder of the checkpoints; RL Zoo sets it to the run folder when it is left None
+    :param name_prefix: checkpoint files are ``<name_prefix>_<steps>_steps.zip`` and ``...steps.replay_buffer.npz``
+    :param save_replay_buffer: whether to save the replay buffer (off-policy algorithms)
+    :param keep_buffers: replay buffers of this many newest checkpoints are kept; older checkpoints keep their model
+        zip only (a buffer is as large as the replay memory)
+    :param verbose: 1 prints every checkpoint
+    """
+
+    def __init__(
+        self,
+        save_freq: int,
+        save_path: str | pathlib.Path | None = None,
+        name_prefix: str = "checkpoint",
+        save_replay_buffer: bool = True,
+        keep_buffers: int = 1,
+        verbose: int = 1,
+    ) -> None:
+        super().__init__(verbose)
+        if not isinstance(save_freq, (int, np.integer)) or isinstance(save_freq, bool) or save_freq < 1:
+            raise ValueError(f"save_freq must be a positive integer (env steps), got {save_freq!r}")
+        if not isinstance(keep_buffers, (int, np.integer)) or keep_buffers < 1:
+            raise ValueError(f"keep_buffers must be a positive integer, got {keep_buffers!r}")
+        if not name_prefix or pathlib.Path(name_prefix).name != name_prefix:
+            raise ValueError(f"name_prefix must be a plain file name prefix, got {name_prefix!r}")
+        self.save_freq = int(save_freq)
+        self.save_path = pathlib.Path(save_path) if save_path is not None else None
+        self.name_prefix = name_prefix
+        self.save_replay_buffer = save_replay_buffer
+        self.keep_buffers = int(keep_buffers)
+        self.last_checkpoint: pathlib.Path | None = None
+        self._saved_at = -1
+        self._next_save = 0
+
+    def _init_callback(self) -> None:
+        if self.save_path is None:
+            raise ValueError("ResumableCheckpointCallback needs a save_path (RL Zoo sets it to the run folder)")
+        self.save_path.mkdir(parents=True, exist_ok=True)
+        for stale in self.save_path.glob(f"{self.name_prefix}_*.tmp"):  # left by a process killed while saving
+            stale.unlink()
+        self._saved_at = self.model.num_timesteps  # a resumed run does not save again what it was loaded from
+        self._next_save = (self.model.num_timesteps // self.save_freq + 1) * self.save_freq
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        if self.model.num_timesteps >= self._next_save:
+            self.save()
+
+    def _on_training_end(self) -> None:
+        if self.model.num_timesteps > self._saved_at:
+            self.save()
+
+    def save(self) -> pathlib.Path:
+        """Write a checkpoint of the model as it is now; return the path of its zip."""
+        assert self.save_path is not None, "save() is called once the callback is initialised"
+        steps = self.model.num_timesteps
+        path = save_checkpoint(
+            self.model, self.save_path / f"{self.name_prefix}_{steps}_steps.zip", save_replay_buffer=self.save_replay_buffer
+        )
+        self._prune_buffers()
+        self.last_checkpoint, self._saved_at = path, steps
+        self._next_save = (steps // self.save_freq + 1) * self.save_freq
+        if self.verbose:
+            print(f"Checkpoint at {steps} steps: {path}")
+        return path
+
+    def _prune_buffers(self) -> None:
+        assert self.save_path is not None
+        buffers = sorted(self.save_path.glob(f"{self.name_prefix}_*_steps{_BUFFER_SUFFIX}"), key=_steps_of)
+        for old in buffers[: -self.keep_buffers]:
+            old.unlink()
+
+
+def _steps_of(buffer: pathlib.Path) -> int:
+    try:
+        return int(buffer.name.removesuffix(_BUFFER_SUFFIX).removesuffix("_steps").rsplit("_", 1)[-1])
+    except ValueError:
+        return -1
+
+
+def save_checkpoint(model: BaseAlgorithm, path: str | pathlib.Path, save_replay_buffer: bool = True) -> pathlib.Path:
+    """
+    Write ``model`` and (off-policy) its replay buffer as a checkpoint: the buffer to ``<stem>.replay_buffer.npz``,
+    then the model to ``path``, each under a temporary name first.
+
+    :param model: the algorithm
+    :param path: the checkpoint's zip
+    :param save_replay_buffer: whether to write the replay buffer too
+    :return: the zip's path
+    """
+    path = pathlib.Path(path)
+    if path.suffix != ".zip":
+        raise ValueError(f"A checkpoint is a .zip, got {path}")
+    buffer = getattr(model, "replay_buffer", None) if save_replay_buffer else None
+    buffer_path = path.with_name(path.stem + _BUFFER_SUFFIX)
+    if buffer is not None:
+        _write_atomically(buffer_path, lambda f: _save_buffer(buffer, model.num_timesteps, f))
+    latent_env = _latent_env(model)
+    record = {
+        "format": FORMAT,
+        "num_timesteps": model.num_timesteps,
+        "target": model._total_timesteps,
+        "buffer": buffer_path.name if buffer is not None else None,
+        "latent_rng": latent_env.get_rng_state() if latent_env is not None else None,
+    }
+    setattr(model, RECORD, record)
+    try:
+        _write_atomically(path, lambda f: model.save(f))
+    finally:
+        delattr(model, RECORD)
+    return path
+
+
+def _write_atomically(path: pathlib.Path, write: Any) -> None:
+    temporary = path.with_name(path.name + ".tmp")
+    with open(temporary, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(temporary, path)
+
+
+def _save_buffer(buffer: ReplayBuffer, num_timesteps: int, f: io.BufferedWriter) -> None:
+    if not isinstance(buffer, ReplayBuffer) or not isinstance(buffer.observations, np.ndarray):
+        raise TypeError(f"Checkpoints save a ReplayBuffer of array observations, got {type(buffer).__name__}")
+    rows = buffer.buffer_size if buffer.full else buffer.pos
+    header = {
+        "format": FORMAT,
+        "class": type(buffer).__name__,
+        "num_timesteps": int(num_timesteps),
+        "pos": int(buffer.pos),
+        "full": bool(buffer.full),
+        "buffer_size": int(buffer.buffer_size),
+        "n_envs": int(buffer.n_envs),
+    }
+    arrays = {name: getattr(buffer, name)[:rows] for name in _BUFFER_FIELDS if getattr(buffer, name, None) is not None}
+    np.savez(f, header=np.array(json.dumps(header)), **arrays)  # type: ignore[arg-type]
+
+
+def read_checkpoint_record(path: str | pathlib.Path) -> dict[str, Any] | None:
+    """
+    The checkpoint record of a model zip (read from its JSON, nothing unpickled), or None for a zip that is not a
+    checkpoint of :class:`ResumableCheckpointCallback`.
+
+    :raises ValueError: when the zip is corrupt or its record is malformed
+    """
+    record = read_zip_json(path).get(RECORD)
+    if record is None:
+        return None
+    if not isinstance(record, dict) or record.get("format") != FORMAT:
+        raise ValueError(f"{path}: its checkpoint record is not one this version of sb3-sbd reads ({FORMAT})")
+    buffer = record.get("buffer")
+    if buffer is not None and (not isinstance(buffer, str) or pathlib.Path(buffer).name != buffer):
+        raise ValueError(f"{path}: its checkpoint names the replay buffer {buffer!r}, not a file beside it")
+    if not isinstance(record.get("num_timesteps"), int):
+        raise ValueError(f"{path}: its checkpoint record has no step count")
+    return record
+
+
+def load_checkpoint(
+    algo_class: type[SelfAlgorithm],
+    path: str | pathlib.Path,
+    env: Any = None,
+    load_replay_buffer: bool = True,
+    **kwargs: Any,
+) -> SelfAlgorithm:
+    """
+    Load a checkpoint of :class:`ResumableCheckpointCallback` to resume training: the model (SB3's ``load``, which
+    unpickles parts of the zip: for files you trust only), the replay buffer the checkpoint names (never another
+    file) and, for a SACSBD model, the state of its z generator, so that the resumed run draws on where the
+    checkpoint stopped. Continue with ``model.learn(target - model.num_timesteps, reset_num_timesteps=False)``: the
+    step count carries on, so ``learning_starts`` does not apply again.
+
+    :param algo_class: the algorithm class (e.g. ``SACSBD``)
+    :param path: the checkpoint's zip
+    :param env: the training env (needed to train on)
+    :param load_replay_buffer: whether to load the checkpoint's replay buffer
+    :param kwargs: passed on to ``algo_class.load``
+    :raises ValueError: when the zip is not a checkpoint, or its buffer does not belong to it
+    :raises FileNotFoundError: when the checkpoint's buffer was removed (by ``keep_buffers``)
+    """
+    path = pathlib.Path(path)
+    record = read_checkpoint_record(path)
+    if record is None:
+        raise ValueError(f"{path} is not a checkpoint of ResumableCheckpointCallback (its JSON has no {RECORD!r})")
+    buffer_path = path.with_name(record["buffer"]) if record["buffer"] else None
+    if load_replay_buffer and buffer_path is not None and not buffer_path.is_file():
+        raise FileNotFoundError(
+            f"The replay buffer of checkpoint {path.name} is missing: {buffer_path} (only the newest keep_buffers "
+            "checkpoints keep theirs); resume from a newer checkpoint, or without its buffer (load_replay_buffer=False)"
+        )
+    model = algo_class.load(path, env=env, **kwargs)
+    model.__dict__.pop(RECORD, None)
+    if model.num_timesteps != record["num_timesteps"]:
+        raise ValueError(f"{path}: the model is at {model.num_timesteps} steps, its record says {record['num_timesteps']}")
+    if load_replay_buffer and buffer_path is not None:
+        load_replay_buffer_file(model, buffer_path, record["num_timesteps"])
+    latent_env = _latent_env(model)
+    if latent_env is not None and record.get("latent_rng") is not None:
+        latent_env.set_rng_state(record["latent_rng"])
+    return model
+
+
+def load_replay_buffer_file(model: BaseAlgorithm, path: str | pathlib.Path, num_timesteps: int | None = None) -> None:
+    """
+    Fill ``model.replay_buffer`` from a checkpoint's ``.replay_buffer.npz`` (read without pickles).
+
+    :param model: an off-policy model whose buffer has the checkpoint's size and shapes
+    :param path: the buffer file
+    :param num_timesteps: the step count the buffer must have been saved at (None: not checked)
+    :raises ValueError: when the file is not such a buffer or does not fit the model's
+    """
+    path = pathlib.Path(path)
+    buffer = getattr(model, "replay_buffer", None)
+    if not isinstance(model, OffPolicyAlgorithm) or buffer is None:
+        raise ValueError(f"{type(model).__name__} has no replay buffer to load {path} into")
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            header = json.loads(str(archive["header"]))
+            arrays = {name: archive[name] for name in _BUFFER_FIELDS if name in archive}
+    except Exception as e:  # a corrupt file: zipfile, OSError, KeyError, ValueError (NumPy's advice to unpickle)
+        raise ValueError(f"{path} is not a readable replay buffer of a checkpoint ({type(e).__name__})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a replay buffer of an sb3-sbd checkpoint")
+    if num_timesteps is not None and header.get("num_timesteps") != num_timesteps:
+        raise ValueError(
+            f"{path} was saved at {header.get('num_timesteps')} steps, not at the checkpoint's {num_timesteps}: "
+            "it belongs to another checkpoint"
+        )
+    if (header.get("buffer_size"), header.get("n_envs")) != (buffer.buffer_size, buffer.n_envs):
+        raise ValueError(
+            f"{path} holds a buffer of size {header.get('buffer_size')} for {header.get('n_envs')} envs; the model's "
+            f"is {buffer.buffer_size} for {buffer.n_envs} (resume with the same buffer_size and n_envs)"
+        )
+    rows = buffer.buffer_size if header["full"] else header["pos"]
+    for name in _BUFFER_FIELDS:
+        target = getattr(buffer, name, None)
+        if target is None:
+            continue
+        if name not in arrays or arrays[name].shape != (rows, *target.shape[1:]):
+            shape = arrays[name].shape if name in arrays else None
+            raise ValueError(f"{path}: its {name} have shape {shape}, the model's buffer needs {(rows, *target.shape[1:])}")
+        target[:rows] = arrays[name]
+    buffer.pos, buffer.full = int(header["pos"]), bool(header["full"])
+
+
+def _latent_env(model: BaseAlgorithm) -> LatentVecEnv | None:
+    """The model's LatentVecEnv (a SACSBD training env), or None."""
+    env = model.env
+    while isinstance(env, VecEnvWrapper):
+        if isinstance(env, LatentVecEnv):
+            return env
+        env = env.venv
+    return None
+
+
+# ---------------------------------------------------------------- RL Zoo
+
+
+class _LearnOn:
+    """A model whose ``learn(n)`` trains on from its step count for ``remaining`` steps (RL Zoo calls ``learn(n)``)."""
+
+    def __init__(self, model: BaseAlgorithm, remaining: int) -> None:
+        self._model = model
+        self._remaining = remaining
+
+    def learn(self, total_timesteps: int, **kwargs: Any) -> BaseAlgorithm:
+        return self._model.learn(self._remaining, reset_num_timesteps=False, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._model, name)
+
+
+def zoo_load_pretrained(manager: Any, hyperparams: dict[str, Any], env: Any) -> BaseAlgorithm:
+    """
+    ``ExperimentManager._load_pretrained_agent`` for sb3-sbd's algorithms and for every checkpoint of
+    :class:`ResumableCheckpointCallback`: a checkpoint comes back with its own replay buffer and z generator (see
+    :func:`load_checkpoint`); RL Zoo's ``replay_buffer.pkl`` beside the file is never loaded, since nothing says
+    which model it belongs to. The run then trains on to its target (:func:`zoo_learn`).
+    """
+    from rl_zoo3.utils import ALGOS
+
+    print("Loading pretrained agent")
+    hyperparams = {k: v for k, v in hyperparams.items() if k not in ("policy", "policy_kwargs")}  # fixed by the file
+    kwargs = dict(
+        env=env,
+        seed=manager.seed,
+        tensorboard_log=manager.tensorboard_log,
+        verbose=manager.verbose,
+        device=manager.device,
+        **hyperparams,
+    )
+    path = pathlib.Path(manager.trained_agent)
+    algo_class = ALGOS[manager.algo]
+    if read_checkpoint_record(path) is not None:
+        model = load_checkpoint(algo_class, path, **kwargs)
+    else:
+        model = algo_class.load(path, **kwargs)
+        stray = path.parent / "replay_buffer.pkl"
+        if stray.exists():
+            print(
+                f"Not loading {stray}: nothing ties it to {path.name}. Resume from a checkpoint of "
+                "sb3_sbd.checkpoints.ResumableCheckpointCallback to resume with its replay buffer."
+            )
+    manager._sb3_sbd_resumed = True
+    return model
+
+
+def zoo_learn(original_learn: Any, manager: Any, model: BaseAlgorithm) -> None:
+    """
+    ``ExperimentManager.learn`` for sb3-sbd: a resumed run (:func:`zoo_load_pretrained`) trains on from its step
+    count to the run's target (``-n``, or the yml's ``n_timesteps``) instead of starting its count again, and a run
+    stopped by Ctrl-C (which RL Zoo catches, then saves the model as if finished) gets a last checkpoint from its
+    :class:`ResumableCheckpointCallback` and a message saying how far it got.
+    """
+    if getattr(manager, "_sb3_sbd_resumed", False):
+        remaining = max(0, int(manager.n_timesteps) - model.num_timesteps)
+        print(f"Resuming at step {model.num_timesteps}: {remaining} steps to the target of {int(manager.n_timesteps)}")
+        original_learn(manager, _LearnOn(model, remaining))
+    else:
+        original_learn(manager, model)
+    if model.num_timesteps >= model._total_timesteps:
+        return
+    checkpoints = [cb for cb in manager.callbacks if isinstance(cb, ResumableCheckpointCallback) and cb.model is model]
+    saved = [cb.save() if cb._saved_at < model.num_timesteps else cb.last_checkpoint for cb in checkpoints]
+    where = f"; resume with -i {saved[0]}" if saved and saved[0] is not None else ""
+    print(f"Training stopped at {model.num_timesteps} of {model._total_timesteps} steps: the saved model is unfinished{where}")
+
+
+def zoo_set_checkpoint_paths(manager: Any) -> None:
+    """Give the run's :class:`ResumableCheckpointCallback` s without a ``save_path`` the run folder."""
+    for callback in manager.callbacks:
+        if isinstance(callback, ResumableCheckpointCallback) and callback.save_path is None:
+            callback.save_path = pathlib.Path(manager.save_path)

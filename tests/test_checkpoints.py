@@ -1,0 +1,250 @@
+"""Checkpoints resume a training exactly: model, replay buffer, discriminator, optimizers, step count and z sequence."""
+
+from __future__ import annotations
+
+import copy
+import io
+import pathlib
+import shutil
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_sbd import SACSBD, checkpoints
+from sb3_sbd.checkpoints import ResumableCheckpointCallback, load_checkpoint, read_checkpoint_record
+from sb3_sbd.methods import zoo_train
+from sb3_sbd.save_util import training_progress
+from sb3_sbd.zoo import patch_experiment_manager, read_run
+
+BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+TINY = dict(learning_starts=100, batch_size=32, buffer_size=2000, train_freq=(1, "episode"), gradient_steps=5, seed=0)
+
+
+def make_env() -> gym.Env:
+    return gym.make("Pendulum-v1", max_episode_steps=50)
+
+
+def snapshot(model: SACSBD) -> dict:
+    """What a resumed run must get back, copied at the moment of the checkpoint."""
+    buffer = model.replay_buffer
+    return {
+        "policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
+        "optimizers": {
+            name: copy.deepcopy(getattr(model, name).optimizer.state_dict()) for name in ("actor", "critic", "discriminator")
+        },
+        "ent_coef_optimizer": copy.deepcopy(model.ent_coef_optimizer.state_dict()),
+        "log_ent_coef": model.log_ent_coef.detach().clone(),
+        "buffer": {name: getattr(buffer, name)[: buffer.pos].copy() for name in BUFFER_FIELDS},
+        "pos": buffer.pos,
+        "num_timesteps": model.num_timesteps,
+        "n_updates": model._n_updates,
+        "z_rng": checkpoints._latent_env(model).get_rng_state(),
+    }
+
+
+class SnapshotCheckpoints(ResumableCheckpointCallback):
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.snapshots: dict[int, dict] = {}
+
+    def save(self) -> pathlib.Path:
+        path = super().save()
+        self.snapshots[self.model.num_timesteps] = snapshot(self.model)
+        return path
+
+
+def assert_nested_equal(a, b, where="") -> None:
+    if isinstance(a, th.Tensor):
+        assert th.equal(a, b), where
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for key in a:
+            assert_nested_equal(a[key], b[key], f"{where}.{key}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_nested_equal(x, y, f"{where}[{i}]")
+    else:
+        assert a == b, where
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """400 steps with checkpoints every 150 (at rollout starts: 150, 300), and at the end (400)."""
+    folder = tmp_path_factory.mktemp("checkpoints")
+    callback = SnapshotCheckpoints(150, folder, keep_buffers=2, verbose=0)
+    model = SACSBD("MlpPolicy", make_env(), diversity_coef=0.5, **TINY)
+    model.learn(400, callback=callback)
+    return folder, callback, model
+
+
+def test_checkpoints_are_written_at_the_interval_and_old_buffers_pruned(trained):
+    folder, callback, _ = trained
+    assert sorted(callback.snapshots) == [150, 300, 400]
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "checkpoint_150_steps.zip",
+        "checkpoint_300_steps.replay_buffer.npz",
+        "checkpoint_300_steps.zip",
+        "checkpoint_400_steps.replay_buffer.npz",
+        "checkpoint_400_steps.zip",
+    ]
+    record = read_checkpoint_record(folder / "checkpoint_300_steps.zip")
+    assert record["num_timesteps"] == 300 and record["target"] == 400
+    assert record["buffer"] == "checkpoint_300_steps.replay_buffer.npz"
+    assert callback.snapshots[300]["pos"] == 300, "every counted step is in the buffer"
+    assert training_progress(folder / "checkpoint_300_steps.zip") == (300, 400)
+
+
+def test_resume_restores_everything_and_trains_on(trained):
+    """As if the run was killed after the checkpoint at 300: what comes back equals what was there."""
+    folder, callback, _ = trained
+    expected = callback.snapshots[300]
+    model = load_checkpoint(SACSBD, folder / "checkpoint_300_steps.zip", env=make_env())
+    assert not hasattr(model, checkpoints.RECORD)
+    assert model.num_timesteps == 300 and model._n_updates == expected["n_updates"]
+    restored = snapshot(model)
+    for key in ("policy", "optimizers", "ent_coef_optimizer", "log_ent_coef", "buffer", "pos", "z_rng"):
+        assert_nested_equal(restored[key], expected[key], key)
+    assert any(key.startswith("discriminator.") for key in restored["policy"])
+    assert restored["optimizers"]["discriminator"]["state"], "the discriminator's Adam moments came back"
+
+    model.learn(100, reset_num_timesteps=False)
+    assert (model.num_timesteps, model._total_timesteps) == (400, 400)
+    # learning_starts=100 does not apply again: both resumed episodes ended with 5 gradient steps
+    assert model._n_updates == expected["n_updates"] + 2 * 5
+    # the z generator draws on from its checkpointed state, not from its seed again
+    rng = np.random.default_rng()
+    rng.bit_generator.state = expected["z_rng"]
+    first_z = model.replay_buffer.observations[300, 0, -5:]
+    np.testing.assert_array_equal(first_z, rng.standard_normal((1, 5)).astype(np.float32)[0])
+    assert not np.array_equal(first_z, model.replay_buffer.observations[0, 0, -5:])
+
+
+def test_buffer_is_loaded_only_from_its_own_checkpoint(trained, tmp_path):
+    folder, _, _ = trained
+    for name in ("checkpoint_150_steps.zip", "checkpoint_300_steps.zip", "checkpoint_400_steps.replay_buffer.npz"):
+        shutil.copy(folder / name, tmp_path / name)
+    with pytest.raises(FileNotFoundError, match=r"replay buffer of checkpoint checkpoint_150_steps\.zip is missing"):
+        load_checkpoint(SACSBD, tmp_path / "checkpoint_150_steps.zip", env=make_env())
+    without = load_checkpoint(SACSBD, tmp_path / "checkpoint_150_steps.zip", env=make_env(), load_replay_buffer=False)
+    assert without.num_timesteps == 150 and without.replay_buffer.pos == 0
+    # a neighbouring buffer under the checkpoint's name is refused: it was saved at another step count
+    shutil.copy(tmp_path / "checkpoint_400_steps.replay_buffer.npz", tmp_path / "checkpoint_300_steps.replay_buffer.npz")
+    with pytest.raises(ValueError, match="saved at 400 steps, not at the checkpoint's 300"):
+        load_checkpoint(SACSBD, tmp_path / "checkpoint_300_steps.zip", env=make_env())
+    with pytest.raises(ValueError, match="not a checkpoint"):
+        SACSBD("MlpPolicy", make_env(), **TINY).save(tmp_path / "plain.zip")
+        load_checkpoint(SACSBD, tmp_path / "plain.zip")
+
+
+def test_a_save_that_dies_leaves_the_previous_checkpoint(tmp_path, monkeypatch):
+    model = SACSBD("MlpPolicy", make_env(), **TINY)
+    callback = ResumableCheckpointCallback(100, tmp_path, verbose=0)
+    model.learn(100, callback=callback)
+    assert callback.last_checkpoint == tmp_path / "checkpoint_100_steps.zip"
+
+    def die(*args, **kwargs):
+        raise KeyboardInterrupt  # as a kill in the middle of writing the buffer
+
+    monkeypatch.setattr(checkpoints, "_save_buffer", die)
+    with pytest.raises(KeyboardInterrupt):
+        model.learn(100, reset_num_timesteps=False, callback=callback)  # its checkpoint at 200 dies half-written
+    assert not (tmp_path / "checkpoint_200_steps.zip").exists()
+    assert not (tmp_path / "checkpoint_200_steps.replay_buffer.npz").exists()
+    assert (tmp_path / "checkpoint_200_steps.replay_buffer.npz.tmp").exists()
+    monkeypatch.undo()
+    resumed = load_checkpoint(SACSBD, tmp_path / "checkpoint_100_steps.zip", env=make_env())
+    assert resumed.num_timesteps == 100 and resumed.replay_buffer.pos == 100
+    ResumableCheckpointCallback(100, tmp_path).init_callback(resumed)
+    assert not list(tmp_path.glob("*.tmp")), "a new run's callback removes what a killed save left"
+
+
+class StopAt(BaseCallback):
+    """Stops learn() after ``steps`` env steps, as an interrupted run."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = steps
+
+    def _on_step(self) -> bool:
+        return self.num_timesteps < self.steps
+
+
+class InterruptAt(BaseCallback):
+    """Raises KeyboardInterrupt at step ``at``, as Ctrl-C does (RL Zoo catches it and saves the model)."""
+
+    def __init__(self, at: int) -> None:
+        super().__init__()
+        self.at = at
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.at:
+            raise KeyboardInterrupt
+        return True
+
+
+def zoo_config(path: pathlib.Path, interrupt_at: int | None = None) -> str:
+    callbacks: list = [{"sb3_sbd.checkpoints.ResumableCheckpointCallback": {"save_freq": 200, "keep_buffers": 5}}]
+    if interrupt_at:
+        callbacks.append({f"{__name__}.InterruptAt": {"at": interrupt_at}})
+    hyper = dict(n_timesteps=600, policy="MlpPolicy", learning_starts=100, batch_size=16, buffer_size=2000, gradient_steps=1)
+    path.write_text(yaml.dump({"Pendulum-v1": {**hyper, "train_freq": [1, "episode"], "callback": callbacks}}))
+    return str(path)
+
+
+def zoo(conf: str, *args: str) -> None:
+    zoo_train(["--algo", "sac_sbd", "--env", "Pendulum-v1", "-conf", conf, "-f", "logs", "--seed", "0", *args])
+
+
+def zip_entry(path: pathlib.Path, entry: str):
+    with zipfile.ZipFile(path) as archive:
+        return th.load(io.BytesIO(archive.read(entry)), weights_only=True)
+
+
+def buffer_rows(path: pathlib.Path) -> dict[str, np.ndarray]:
+    with np.load(path) as archive:
+        return {name: archive[name] for name in BUFFER_FIELDS}
+
+
+def test_zoo_ctrl_c_then_resume(tmp_path, monkeypatch, capsys):
+    """rl_zoo3 train in this process: Ctrl-C at 450 of 600 steps, then -i from a checkpoint, to the same target."""
+    patch_experiment_manager()
+    monkeypatch.chdir(tmp_path)
+    runs = tmp_path / "logs" / "sac_sbd"
+    zoo(zoo_config(tmp_path / "interrupted.yml", interrupt_at=450), "-n", "600", "--save-replay-buffer")
+    first = read_run(runs / "Pendulum-v1_1")
+    assert (first.reached, first.target, first.finished) == (450, 600, False), "RL Zoo saved it as if finished"
+    with pytest.raises(ValueError, match="stopped at 450 of 600 steps: the run was interrupted"):
+        first.check_finished()
+    assert "Training stopped at 450 of 600 steps" in capsys.readouterr().out
+    assert training_progress(runs / "Pendulum-v1_1" / "checkpoint_450_steps.zip") == (450, 600), "Ctrl-C checkpoints"
+
+    conf = zoo_config(tmp_path / "plain.yml")
+    checkpoint = runs / "Pendulum-v1_1" / "checkpoint_400_steps.zip"
+    zoo(conf, "-n", "600", "-i", str(checkpoint))
+    second = read_run(runs / "Pendulum-v1_2")
+    assert (second.reached, second.target, second.finished) == (600, 600, True)
+    saved = buffer_rows(runs / "Pendulum-v1_1" / "checkpoint_400_steps.replay_buffer.npz")
+    resumed = buffer_rows(runs / "Pendulum-v1_2" / "checkpoint_600_steps.replay_buffer.npz")
+    for name in BUFFER_FIELDS:  # the resumed buffer starts with the checkpoint's, not with replay_buffer.pkl's 450 rows
+        assert len(saved[name]) == 400 and len(resumed[name]) == 600
+        np.testing.assert_array_equal(resumed[name][:400], saved[name], err_msg=name)
+
+    zoo(conf, "-n", "400", "-i", str(checkpoint), "--save-replay-buffer")  # resumed with nothing left to train
+    third = runs / "Pendulum-v1_3" / "Pendulum-v1.zip"
+    assert training_progress(third) == (400, 400)
+    for entry in ("policy.pth", "actor.optimizer.pth", "critic.optimizer.pth", "discriminator.optimizer.pth"):
+        assert_nested_equal(zip_entry(third, entry), zip_entry(checkpoint, entry), entry)
+
+    zoo(conf, "-n", "600", "-i", str(runs / "Pendulum-v1_1" / "Pendulum-v1.zip"))  # not a checkpoint
+    out = capsys.readouterr().out
+    assert "Not loading" in out and "Pendulum-v1_1/replay_buffer.pkl" in out, "RL Zoo's buffer beside it is left alone"
+    reached, target = training_progress(runs / "Pendulum-v1_4" / "Pendulum-v1.zip")
+    assert target == 600 and reached == 650, "its count carried on from 450, by one whole 200-step episode"
