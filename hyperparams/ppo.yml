@@ -50,6 +50,7 @@ JacoBarMoving-v0:
             - jaco/pick-right
             - jaco/place-towards-arm
         skill_interval: 1
+        allow_other_agents: true  # the right-arm primitives act for the left arm too
     - sb3_sbd.wrappers.FlatHybridAction
 
 AntPush-v0:

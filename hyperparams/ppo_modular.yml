@@ -49,6 +49,7 @@ JacoBarMoving-v0:
             - jaco/pick-right-div0
             - jaco/place-towards-arm-div0
         skill_interval: 1
+        allow_other_agents: true  # the right-arm primitives act for the left arm too
         behavior: false
 
 AntPush-v0:

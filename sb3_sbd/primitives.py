@@ -53,18 +53,16 @@ class FrozenPrimitive:
             raise ValueError(f"Unsupported activation {activation!r}: frozen primitives support {sorted(_ACTIVATIONS)}")
         self.weights = _as_float64(weights)
         self.discriminator = _as_float64(discriminator) if discriminator else None
-        source = f" ({metadata['source']})" if metadata and metadata.get("source") else ""
+        source = f"{metadata['source']}: " if metadata and metadata.get("source") else "Primitive: "
         _check_finite(self.weights, "actor", source)
         _check_finite(self.discriminator or [], "discriminator", source)
-        if np.isnan(observation_space.low).any() or np.isnan(observation_space.high).any():
-            raise ValueError(f"Primitive{source}: its observation space bounds hold NaN: {observation_space}")
         if not (np.isfinite(action_space.low).all() and np.isfinite(action_space.high).all()):
             raise ValueError(
-                f"Primitive{source}: its action space bounds must be finite (the actor's tanh output is scaled to "
+                f"{source}its action space bounds must be finite (the actor's tanh output is scaled to "
                 f"them), got {action_space}"
             )
         if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or latent_dim < 1:
-            raise ValueError(f"Primitive{source}: latent_dim must be a positive integer, got {latent_dim!r}")
+            raise ValueError(f"{source}latent_dim must be a positive integer, got {latent_dim!r}")
         self.observation_space = observation_space
         self.action_space = action_space
         self.latent_dim = int(latent_dim)
@@ -224,7 +222,10 @@ class FrozenPrimitive:
                 latent_dim, activation, metadata = header["latent_dim"], header["activation"], header["metadata"]
         except (OSError, EOFError, zipfile.BadZipFile, KeyError, TypeError, AttributeError, ValueError) as e:
             raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {_npz_problem(e)}") from None
-        return cls(weights, obs_space, act_space, latent_dim, activation, metadata, disc or None)
+        try:
+            return cls(weights, obs_space, act_space, latent_dim, activation, metadata, disc or None)
+        except ValueError as e:
+            raise ValueError(f"{path}: {str(e).removeprefix('Primitive: ')}") from None
 
     def __repr__(self) -> str:
         sizes = [w.shape[0] for w, _ in self.weights[:-1]]
@@ -234,7 +235,7 @@ class FrozenPrimitive:
 def _check_finite(layers: list[tuple[np.ndarray, np.ndarray]], network: str, source: str) -> None:
     for i, (w, b) in enumerate(layers):
         if not (np.isfinite(w).all() and np.isfinite(b).all()):
-            raise ValueError(f"Primitive{source}: layer {i} of its {network} holds NaN or infinite weights")
+            raise ValueError(f"{source}layer {i} of its {network} holds NaN or infinite weights")
 
 
 def _npz_problem(error: Exception) -> str:

@@ -1,0 +1,194 @@
+"""Loading a primitive, a run folder or a shipped name runs no code from the files, and bad files get clear errors."""
+
+from __future__ import annotations
+
+import base64
+import json
+import pathlib
+import pickle
+import zipfile
+from collections import OrderedDict
+
+import numpy as np
+import pytest
+import torch as th
+import yaml
+from toy_envs import TwoPointReach
+
+from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, shipped
+from sb3_sbd.evaluation import primitive_training_steps
+from sb3_sbd.safe_yaml import PythonTag, load_yaml
+from sb3_sbd.ship import ship
+from sb3_sbd.table import charged_steps
+from sb3_sbd.zoo import read_run
+
+
+class Touch:
+    """Unpickling this creates ``path``: the stand-in for any code a hostile file runs."""
+
+    def __init__(self, path: pathlib.Path) -> None:
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+#: Pickled entries of a SACSBD zip's JSON that SB3's load unpickles; each gets the payload, its readable fields kept.
+PAYLOAD_ENTRIES = ("lr_schedule", "observation_space", "action_space", "policy_class", "ep_info_buffer", "train_freq")
+
+
+@pytest.fixture(scope="module")
+def model_zip(tmp_path_factory) -> pathlib.Path:
+    from toy_envs import PointReach
+
+    path = tmp_path_factory.mktemp("model") / "reach.zip"
+    SACSBD("MlpPolicy", PointReach(), latent_dim=2, learning_starts=20, batch_size=16, seed=0).learn(40).save(path)
+    return path
+
+
+def rewrite_zip(source: pathlib.Path, target: pathlib.Path, data=None, entries: dict[str, bytes] | None = None) -> None:
+    with zipfile.ZipFile(source) as archive, zipfile.ZipFile(target, "w") as out:
+        for name in archive.namelist():
+            if name == "data" and data is not None:
+                out.writestr(name, json.dumps(data))
+            elif entries and name in entries:
+                out.writestr(name, entries[name])
+            else:
+                out.writestr(name, archive.read(name))
+
+
+@pytest.fixture
+def hostile(model_zip, tmp_path) -> tuple[pathlib.Path, pathlib.Path]:
+    """A SACSBD zip whose every pickled JSON entry creates ``flag`` when unpickled."""
+    flag = tmp_path / "flag"
+    data = json.loads(zipfile.ZipFile(model_zip).read("data"))
+    payload = base64.b64encode(pickle.dumps(Touch(flag))).decode()
+    for key in PAYLOAD_ENTRIES:
+        assert ":serialized:" in data[key], key
+        data[key][":serialized:"] = payload
+    path = tmp_path / "hostile.zip"
+    rewrite_zip(model_zip, path, data)
+    return path, flag
+
+
+def zoo_run_folder(root: pathlib.Path, model: pathlib.Path) -> pathlib.Path:
+    run = root / "sac_sbd" / "PointReach-v0_1"
+    (run / "PointReach-v0").mkdir(parents=True)
+    (run / "PointReach-v0.zip").write_bytes(model.read_bytes())
+    args = OrderedDict([("env", "PointReach-v0"), ("seed", 0), ("env_kwargs", None)])
+    (run / "PointReach-v0" / "args.yml").write_text(yaml.dump(args))
+    return run
+
+
+def test_no_primitive_path_runs_the_payload(hostile, tmp_path):
+    path, flag = hostile
+    reference = FrozenPrimitive.load(path)
+    assert not flag.exists()
+    assert reference.observation_space.shape == (4,) and reference.latent_dim == 2
+    np.testing.assert_array_equal(reference.action_space.low, [-1, -1])
+    for load in (
+        lambda: as_primitive(str(path)),
+        lambda: as_primitive(path),
+        lambda: HierarchicalSkillEnv(TwoPointReach(), {"a": [str(path)], "b": [path]}),
+        lambda: primitive_training_steps([path]),
+        lambda: read_run(zoo_run_folder(tmp_path / "logs", path)),
+        lambda: ship(tmp_path / "logs" / "sac_sbd" / "PointReach-v0_1", "toy/reach", 1, 0, tmp_path / "shipped"),
+    ):
+        load()
+        assert not flag.exists()
+    assert (tmp_path / "shipped" / "toy" / "reach.npz").is_file()
+    config = {"env_wrapper": [{"sb3_sbd.wrappers.HierarchicalSkillEnv": {"primitives": {"a": [str(path)]}}}]}
+    run = tmp_path / "meta_run"
+    (run / "Task").mkdir(parents=True)
+    (run / "Task" / "config.yml").write_text(yaml.dump(OrderedDict(config)))
+    assert charged_steps(run, "Task") == 40 and not flag.exists()
+    # the payload is live: SB3's own load, for trusted files only, runs it (then fails on the spaces it replaced)
+    with pytest.raises(ValueError, match="not a Gymnasium space"):
+        SACSBD.load(path)
+    assert flag.exists()
+
+
+def test_a_payload_in_the_weights_is_refused(model_zip, tmp_path):
+    flag = tmp_path / "flag"
+    buffer = pickle.dumps({"actor.mu.weight": Touch(flag)})
+    raw = tmp_path / "weights.pth"
+    th.save({"actor.mu.weight": Touch(flag)}, raw)
+    for payload in (raw.read_bytes(), buffer):
+        path = tmp_path / "bad_weights.zip"
+        rewrite_zip(model_zip, path, entries={"policy.pth": payload})
+        with pytest.raises(ValueError, match=r"policy\.pth is not a plain tensor file") as error:
+            FrozenPrimitive.load(path)
+        assert "weights_only" not in str(error.value) and not flag.exists()
+
+
+def test_pickled_npz_is_refused_without_numpys_advice(tmp_path):
+    flag = tmp_path / "flag"
+    path = tmp_path / "p.npz"
+    np.savez(path, header=np.array([Touch(flag)], dtype=object))
+    with pytest.raises(ValueError, match="holds pickled objects, which are never loaded") as error:
+        FrozenPrimitive.load(path)
+    assert "allow_pickle" not in str(error.value) and not flag.exists()
+    (tmp_path / "junk.npz").write_bytes(b"\x93NUMPY junk")
+    with pytest.raises(ValueError, match="is not a readable sb3-sbd primitive file"):
+        FrozenPrimitive.load(tmp_path / "junk.npz")
+
+
+def test_zip_without_readable_spaces_is_refused(model_zip, tmp_path):
+    data = json.loads(zipfile.ZipFile(model_zip).read("data"))
+    data["action_space"] = {":type:": data["action_space"][":type:"], ":serialized:": "AAAA"}
+    path = tmp_path / "opaque.zip"
+    rewrite_zip(model_zip, path, data)
+    with pytest.raises(ValueError, match="readable fields of its action_space cannot be read back"):
+        FrozenPrimitive.load(path)
+    data["action_space"] = {":type:": "<class 'gymnasium.spaces.discrete.Discrete'>"}
+    rewrite_zip(model_zip, path, data)
+    with pytest.raises(ValueError, match="action_space is not a gymnasium Box"):
+        FrozenPrimitive.load(path)
+
+
+def test_run_yaml_is_read_as_plain_data(tmp_path):
+    flag = tmp_path / "flag"
+    text = f"env: !!python/object/apply:builtins.open ['{flag}', 'w']\nn: !!python/tuple [1, 2]\n"
+    data = load_yaml(text)
+    assert data["env"] == PythonTag("object/apply:builtins.open", [str(flag), "w"]) and data["n"] == (1, 2)
+    assert not flag.exists()
+    assert load_yaml(yaml.dump(OrderedDict([("a", OrderedDict([("b", 1)]))]))) == {"a": {"b": 1}}
+    with pytest.raises(ValueError, match="is not valid YAML"):
+        load_yaml("a: [1")
+
+
+def test_shipped_name_is_not_shadowed_by_a_local_file(tmp_path, monkeypatch, model_zip):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "jaco").mkdir()
+    (tmp_path / "jaco" / "pick-right").write_bytes(model_zip.read_bytes())
+    primitive = as_primitive("jaco/pick-right")
+    assert primitive.metadata["manifest"]["env_id"] == "JacoPick-v0" and primitive.metadata["agent"] == "right"
+    assert as_primitive(pathlib.Path("jaco/pick-right")).obs_dim == 4, "a Path is always a file"
+
+
+def test_manifest_problems_are_errors(tmp_path, monkeypatch):
+    monkeypatch.setattr(shipped, "PRIMITIVES_DIR", tmp_path)
+    monkeypatch.setattr(shipped, "MANIFEST", tmp_path / "manifest.json")
+    with pytest.raises(FileNotFoundError, match="manifest of the shipped primitives is missing"):
+        shipped.shipped_primitives()
+    secret = tmp_path.parent / "secret.npz"
+    secret.write_bytes(b"x")
+    entry = {"file": "../secret.npz", "sha256": shipped.file_sha256(secret)}
+    (tmp_path / "manifest.json").write_text(json.dumps({"jaco/x": entry}))
+    with pytest.raises(ValueError, match="which is outside"):
+        shipped.load_primitive("jaco/x")
+    (tmp_path / "manifest.json").write_text("{not json")
+    with pytest.raises(ValueError, match="is not valid JSON"):
+        shipped.shipped_primitives()
+
+
+def test_corrupt_files_get_the_packages_errors(tmp_path, model_zip):
+    (tmp_path / "bad.zip").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(ValueError, match="not a valid zip file"):
+        FrozenPrimitive.load(tmp_path / "bad.zip")
+    truncated = tmp_path / "truncated.zip"
+    truncated.write_bytes(model_zip.read_bytes()[: model_zip.stat().st_size // 2])
+    with pytest.raises(ValueError, match=r"not a valid zip file|not a Stable-Baselines3 model zip"):
+        FrozenPrimitive.load(truncated)
+    with pytest.raises(FileNotFoundError):
+        FrozenPrimitive.load(tmp_path / "missing.zip")
