@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import copy
 import io
+import os
 import pathlib
 import shutil
+import signal
+import subprocess
+import sys
+import time
 import zipfile
 
 import gymnasium as gym
@@ -248,3 +253,96 @@ def test_zoo_ctrl_c_then_resume(tmp_path, monkeypatch, capsys):
     assert "Not loading" in out and "Pendulum-v1_1/replay_buffer.pkl" in out, "RL Zoo's buffer beside it is left alone"
     reached, target = training_progress(runs / "Pendulum-v1_4" / "Pendulum-v1.zip")
     assert target == 600 and reached == 650, "its count carried on from 450, by one whole 200-step episode"
+
+
+def monitor_steps(run: pathlib.Path) -> int:
+    """Env steps of the finished episodes in a run's Monitor file (a lower bound of the steps taken)."""
+    files = list(run.glob("*.monitor.csv"))
+    if not files:
+        return 0
+    lines = files[0].read_text().splitlines()[2:]
+    return sum(int(line.split(",")[1]) for line in lines if line.count(",") >= 2)
+
+
+def start_zoo(tmp_path: pathlib.Path, conf: str, *args: str):
+    command = [sys.executable, "-m", "rl_zoo3.cli", "train", "--algo", "sac_sbd", "--env", "Pendulum-v1", "-conf", conf]
+    command += ["-f", "logs", "--seed", "0", *args]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(pathlib.Path(__file__).parents[1])}
+    return subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def wait_for_steps(process, run: pathlib.Path, steps: int, timeout: float = 300) -> int:
+    start = time.monotonic()
+    while monitor_steps(run) < steps:
+        assert process.poll() is None, process.stdout.read()[-3000:]
+        assert time.monotonic() - start < timeout, "training too slow"
+        time.sleep(0.05)
+    return monitor_steps(run)
+
+
+def finish(process, timeout: float = 300) -> str:
+    out, _ = process.communicate(timeout=timeout)
+    assert process.returncode == 0, out[-3000:]
+    return out
+
+
+def subprocess_config(path: pathlib.Path) -> str:
+    """3000 steps of 200-step episodes, 20 gradient steps after each, a checkpoint every 1000 steps."""
+    callbacks = [{"sb3_sbd.checkpoints.ResumableCheckpointCallback": {"save_freq": 1000, "keep_buffers": 3}}]
+    hyper = dict(n_timesteps=3000, policy="MlpPolicy", learning_starts=200, batch_size=64, buffer_size=10000)
+    hyper.update(train_freq=[1, "episode"], gradient_steps=20, callback=callbacks)
+    path.write_text(yaml.dump({"Pendulum-v1": hyper}))
+    return str(path)
+
+
+@pytest.mark.slow
+def test_sigkill_then_resume_loses_at_most_one_interval(tmp_path):
+    """kill -9 of rl_zoo3 train between two checkpoints; -i resumes with the checkpoint's buffer and networks."""
+    conf = subprocess_config(tmp_path / "conf.yml")
+    runs = tmp_path / "logs" / "sac_sbd"
+    process = start_zoo(tmp_path, conf)
+    seen = wait_for_steps(process, runs / "Pendulum-v1_1", 1600)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    killed_at = monitor_steps(runs / "Pendulum-v1_1")
+    checkpoint = runs / "Pendulum-v1_1" / "checkpoint_1000_steps.zip"
+    assert not (runs / "Pendulum-v1_1" / "checkpoint_2000_steps.zip").exists() and checkpoint.exists()
+    assert not (runs / "Pendulum-v1_1" / "Pendulum-v1.zip").exists(), "a killed run has no final model"
+    lost = killed_at - 1000  # steps of finished episodes after the checkpoint; the kill fell within the next 200
+    assert 0 < lost < 1000, (seen, killed_at)
+    print(f"SIGKILL after {killed_at} to {killed_at + 199} steps; resumed from 1000: {lost} to {lost + 199} steps lost")
+
+    finish(start_zoo(tmp_path, conf, "-i", str(checkpoint), "-n", "1000", "--save-replay-buffer"))
+    restored = runs / "Pendulum-v1_2"
+    assert training_progress(restored / "Pendulum-v1.zip") == (1000, 1000)
+    for entry in ("policy.pth", "actor.optimizer.pth", "critic.optimizer.pth", "discriminator.optimizer.pth"):
+        assert_nested_equal(zip_entry(restored / "Pendulum-v1.zip", entry), zip_entry(checkpoint, entry), entry)
+    resumed = SACSBD("MlpPolicy", "Pendulum-v1", buffer_size=10000)
+    resumed.load_replay_buffer(restored / "replay_buffer.pkl")
+    saved = buffer_rows(runs / "Pendulum-v1_1" / "checkpoint_1000_steps.replay_buffer.npz")
+    assert resumed.replay_buffer.pos == 1000
+    for name in BUFFER_FIELDS:
+        np.testing.assert_array_equal(getattr(resumed.replay_buffer, name)[:1000], saved[name], err_msg=name)
+
+    finish(start_zoo(tmp_path, conf, "-i", str(checkpoint)))
+    assert training_progress(runs / "Pendulum-v1_3" / "Pendulum-v1.zip") == (3000, 3000)
+    assert read_run(runs / "Pendulum-v1_3").finished
+
+
+@pytest.mark.slow
+def test_sigint_saves_a_checkpoint_and_the_run_is_flagged(tmp_path):
+    conf = subprocess_config(tmp_path / "conf.yml")
+    runs = tmp_path / "logs" / "sac_sbd"
+    process = start_zoo(tmp_path, conf)
+    wait_for_steps(process, runs / "Pendulum-v1_1", 1200)
+    time.sleep(0.1)  # into the next episode, between two checkpoints
+    process.send_signal(signal.SIGINT)
+    out = finish(process)  # RL Zoo exits 0 after Ctrl-C
+    run = read_run(runs / "Pendulum-v1_1")
+    assert not run.finished and run.target == 3000 and 1000 <= run.reached < 3000
+    assert f"Training stopped at {run.reached} of 3000 steps" in out
+    checkpoint = runs / "Pendulum-v1_1" / f"checkpoint_{run.reached}_steps.zip"
+    with np.load(checkpoint.with_name(f"checkpoint_{run.reached}_steps.replay_buffer.npz")) as archive:
+        stored = len(archive["observations"])
+    print(f"SIGINT at {run.reached} steps: checkpoint at {run.reached}, {stored} transitions stored")
+    assert run.reached - stored in (0, 1), "at most the step being taken when Ctrl-C came is not stored"
