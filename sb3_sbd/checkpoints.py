@@ -190,6 +190,7 @@ def _save_buffer(buffer: ReplayBuffer, num_timesteps: int, f: io.BufferedWriter)
         "full": bool(buffer.full),
         "buffer_size": int(buffer.buffer_size),
         "n_envs": int(buffer.n_envs),
+        "counters": _counters(buffer),
     }
     arrays = {name: getattr(buffer, name)[:rows] for name in _BUFFER_FIELDS if getattr(buffer, name, None) is not None}
     np.savez(f, header=np.array(json.dumps(header)), **arrays)  # type: ignore[arg-type]
@@ -300,6 +301,23 @@ def load_replay_buffer_file(model: BaseAlgorithm, path: str | pathlib.Path, num_
             raise ValueError(f"{path}: its {name} have shape {shape}, the model's buffer needs {(rows, *target.shape[1:])}")
         target[:rows] = arrays[name]
     buffer.pos, buffer.full = int(header["pos"]), bool(header["full"])
+    for name, value in (header.get("counters") or {}).items():
+        if name in _counters(buffer):
+            setattr(buffer, name, int(value))
+
+
+def _counters(buffer: ReplayBuffer) -> dict[str, int]:
+    """
+    The buffer's integer state besides its arrays, ``pos`` and its sizes (a subclass's count of rows it has still to
+    process, say), so that a resumed buffer carries on exactly.
+    """
+    fixed = {"pos", "buffer_size", "n_envs", "action_dim", "obs_shape"}
+    names = {name for klass in type(buffer).__mro__ for name in vars(klass) if not name.startswith("_")} | set(vars(buffer))
+    return {
+        name: value
+        for name in sorted(names - fixed)
+        if isinstance(value := getattr(buffer, name, None), (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    }
 
 
 def _latent_env(model: BaseAlgorithm) -> LatentVecEnv | None:

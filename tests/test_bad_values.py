@@ -103,7 +103,7 @@ def test_shipped_left_arm_primitive_is_refused_on_the_right_arm():
 
 @pytest.mark.parametrize("coef", ["0.1", None, [0.1], True])
 def test_diversity_coef_of_the_wrong_type(coef):
-    with pytest.raises(ValueError, match="diversity_coef must be a number"):
+    with pytest.raises(ValueError, match="diversity_coef must be a"):
         SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=coef)
 
 

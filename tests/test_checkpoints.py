@@ -21,6 +21,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_sbd import SACSBD, checkpoints
+from sb3_sbd.buffers import LatentReplayBuffer
 from sb3_sbd.checkpoints import ResumableCheckpointCallback, load_checkpoint, read_checkpoint_record
 from sb3_sbd.methods import zoo_train
 from sb3_sbd.save_util import training_progress
@@ -147,6 +148,23 @@ def test_buffer_is_loaded_only_from_its_own_checkpoint(trained, tmp_path):
     with pytest.raises(ValueError, match="not a checkpoint"):
         SACSBD("MlpPolicy", make_env(), **TINY).save(tmp_path / "plain.zip")
         load_checkpoint(SACSBD, tmp_path / "plain.zip")
+
+
+class CountingBuffer(LatentReplayBuffer):
+    """A buffer subclass with a counter of its own (as a buffer that scores its new rows in batches keeps one)."""
+
+    added: int = 0
+
+    def add(self, *args, **kwargs) -> None:
+        super().add(*args, **kwargs)
+        self.added += 1
+
+
+def test_a_buffer_subclass_counter_comes_back(tmp_path):
+    model = SACSBD("MlpPolicy", make_env(), replay_buffer_class=CountingBuffer, **TINY)
+    model.learn(100, callback=ResumableCheckpointCallback(100, tmp_path, verbose=0))
+    resumed = load_checkpoint(SACSBD, tmp_path / "checkpoint_100_steps.zip", env=make_env())
+    assert isinstance(resumed.replay_buffer, CountingBuffer) and resumed.replay_buffer.added == 100
 
 
 def test_a_save_that_dies_leaves_the_previous_checkpoint(tmp_path, monkeypatch):
