@@ -314,7 +314,7 @@ def _counters(buffer: ReplayBuffer) -> dict[str, int]:
     fixed = {"pos", "buffer_size", "n_envs", "action_dim", "obs_shape"}
     names = {name for klass in type(buffer).__mro__ for name in vars(klass) if not name.startswith("_")} | set(vars(buffer))
     return {
-        name: value
+        name: int(value)
         for name in sorted(names - fixed)
         if isinstance(value := getattr(buffer, name, None), (int, np.integer)) and not isinstance(value, (bool, np.bool_))
     }
