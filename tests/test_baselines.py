@@ -280,7 +280,7 @@ def check_run(method: str, task: str, run: pathlib.Path) -> None:
         with pytest.raises(FileNotFoundError, match=r"nope\.zip is missing; the run's checkpoints"):
             load_meta_run(run, "nope.zip")
         if task.startswith("Jaco"):
-            script = pathlib.Path(__file__).parents[1] / "examples" / "composed_stages.py"
+            script = pathlib.Path(__file__).parents[1] / "tools" / "composed_stages.py"
             out = subprocess.run([sys.executable, str(script), str(run), "--episodes", "1"], capture_output=True, text=True)
             assert out.returncode == 0 and "| success |" in out.stdout and "agent 1:" in out.stdout, out.stderr[-2000:]
         return

@@ -5,7 +5,7 @@ and what the arms did. Pick-Push-Place: block lifted 5 cm, container pushed with
 over the container (xy within 4 cm) at the end, success; Bar-Moving: bar lifted 7 cm, moved within 4 cm of the
 target in xy, success. Both: episodes with arm-arm contact, the share of steps each agent spent in each skill.
 
-    python examples/composed_stages.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 --episodes 20
+    python tools/composed_stages.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 --episodes 20
 """
 
 from __future__ import annotations

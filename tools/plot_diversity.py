@@ -4,8 +4,8 @@ from the same start states, plot the hand trajectories (the SBD primitive beside
 shipped) and print the spread of final hand and object positions across z against the spread across start states,
 and the success rate of those episodes. A name is a shipped primitive or the model zip of an RL Zoo run.
 
-    python examples/plot_diversity.py --names jaco/pick-right jaco/push-left --out docs/img
-    python examples/plot_diversity.py --names logs/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
+    python tools/plot_diversity.py --names jaco/pick-right jaco/push-left --out docs/img
+    python tools/plot_diversity.py --names logs/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ a learned meta policy (z = 0 for every agent) and print the success rate and whe
 
 A check of the skills, not a method of the paper.
 
-    python examples/scheduled_compose.py --episodes 20
-    python examples/scheduled_compose.py --env JacoBarMoving-v0 --modular    # the diversity-0 twins
+    python tools/scheduled_compose.py --episodes 20
+    python tools/scheduled_compose.py --env JacoBarMoving-v0 --modular    # the diversity-0 twins
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ modular-sbd|modular <task>`): deterministic episodes from seeds ``--seed``, ``--
 rendering until one succeeds, then that episode is replayed (same seed, deterministic, so the same episode) with
 offscreen rendering at every env step and written as an mp4.
 
-    MUJOCO_GL=egl python examples/record_success.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 \
+    MUJOCO_GL=egl python tools/record_success.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 \
         --out docs/video/JacoPickPushPlace-v0_Modular-SBD.mp4
 """
 

@@ -4,7 +4,7 @@ print, per model, the mean over episodes of the closest grip-object distance (re
 object, the final grip-object distance, the final object-goal distance where the task has a goal, and the success
 rate. The object is the block (pick, place) or the container (push).
 
-    python examples/primitive_stages.py runs/primitives/pick-right/sac_sbd/JacoPick-v0_1/rl_model_*_steps.zip --episodes 10
+    python tools/primitive_stages.py runs/primitives/pick-right/sac_sbd/JacoPick-v0_1/rl_model_*_steps.zip --episodes 10
 """
 
 from __future__ import annotations
