@@ -1,5 +1,9 @@
 """sb3-sbd: skill behavior diversification and skill composition on Stable-Baselines3."""
 
+from sb3_sbd.rendering import choose_gl_backend
+
+choose_gl_backend()  # before the envs import mujoco, which reads MUJOCO_GL once: offscreen when there is no display
+
 from sb3_sbd.envs import register_envs
 from sb3_sbd.evaluation import evaluate_success
 from sb3_sbd.joint import JointSBD
