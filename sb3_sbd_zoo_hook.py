@@ -12,14 +12,31 @@ import importlib.machinery
 import os
 import sys
 from types import ModuleType
+from typing import Any
 
-_TARGETS = {"rl_zoo3.utils": "register_algos", "rl_zoo3.exp_manager": "patch_experiment_manager"}
+# Module rl_zoo3 imports -> the functions of sb3_sbd.zoo called with it right after it ran.
+_TARGETS = {
+    "rl_zoo3.utils": ("register_algos", "render_without_display"),
+    "rl_zoo3.exp_manager": ("patch_experiment_manager",),
+    "rl_zoo3.plots.plot_train": ("save_plots_without_display",),
+}
 
 
 class _PostImportLoader(importlib.abc.Loader):
-    def __init__(self, loader: importlib.abc.Loader, action: str) -> None:
+    """
+    The module's own loader, plus the actions of sb3_sbd.zoo after the module ran. Everything else
+    (``get_source``, ``get_code``, ``is_package``, ``get_filename``, ``get_resource_reader`` ...) is the own
+    loader's, so that tracebacks, ``inspect`` and ``importlib.resources`` see the module as without the hook.
+    """
+
+    def __init__(self, loader: importlib.abc.Loader, actions: tuple[str, ...]) -> None:
         self._loader = loader
-        self._action = action
+        self._actions = actions
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("_loader", "_actions"):  # not set yet (copy, pickle): no recursion through self._loader
+            raise AttributeError(name)
+        return getattr(self._loader, name)
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
         return self._loader.create_module(spec)
@@ -30,7 +47,8 @@ class _PostImportLoader(importlib.abc.Loader):
             import sb3_sbd.zoo as zoo
         except ImportError as e:
             raise ImportError(f"sb3-sbd's RL Zoo hook could not import sb3_sbd: {e}") from e
-        getattr(zoo, self._action)(module)
+        for action in self._actions:
+            getattr(zoo, action)(module)
 
 
 class _ZooFinder(importlib.abc.MetaPathFinder):

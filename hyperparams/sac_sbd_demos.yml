@@ -20,6 +20,7 @@ demos: &demos
   gradient_steps: 50
   latent_dim: 5
   diversity_coef: 0.1
+  monitor_kwargs: dict(info_keywords=('is_success',))  # rl_zoo3 plot_train -y success
 
 JacoPick-v0:
   <<: *demos
