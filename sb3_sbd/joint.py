@@ -186,6 +186,8 @@ class JointSBD(SACSBD):
         meta._setup_model()
         return meta
 
+    _latent_wrapper = MetaLatentVecEnv
+
     def _latent_env(self, env: VecEnv) -> VecEnv:
         """z comes from the meta policy, every ``skill_interval`` steps."""
         return MetaLatentVecEnv(env, self.meta, self.skill_interval)

@@ -201,8 +201,9 @@ class FrozenPrimitive:
                     raise ValueError(f"{path} is not an sb3-sbd primitive file (format {header.get('format')!r})")
                 weights = [(archive[f"w{i}"], archive[f"b{i}"]) for i in range(header["n_layers"])]
                 disc = [(archive[f"dw{i}"], archive[f"db{i}"]) for i in range(header.get("n_discriminator_layers", 0))]
-                obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=np.float32)
-                act_space = spaces.Box(archive["act_low"], archive["act_high"], dtype=np.float32)
+                # the spaces as the model had them (the Jaco envs observe float64): a float32 cast would warn
+                obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=archive["obs_low"].dtype)
+                act_space = spaces.Box(archive["act_low"], archive["act_high"], dtype=archive["act_low"].dtype)
         except (OSError, KeyError, json.JSONDecodeError) as e:
             raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {e}") from e
         return cls(weights, obs_space, act_space, header["latent_dim"], header["activation"], header["metadata"], disc or None)

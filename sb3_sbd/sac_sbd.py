@@ -10,8 +10,8 @@ import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from sb3_sbd.buffers import LatentReplayBuffer
 from sb3_sbd.latent_space import check_conditionable, latent_observation_space
@@ -160,6 +160,9 @@ class SACSBD(SAC):
             wrapped = DiversityReward(wrapped, self.discriminator, self.diversity_coef)
         return wrapped
 
+    #: the class of the wrapper :meth:`_latent_env` returns
+    _latent_wrapper: ClassVar[type[VecEnvWrapper]] = LatentVecEnv
+
     def _latent_env(self, env: VecEnv) -> VecEnv:
         """The wrapper that gives every episode its z (here drawn from the prior; JointSBD's meta policy picks it)."""
         return LatentVecEnv(env, self.latent_dim, seed=self.seed)
@@ -169,6 +172,36 @@ class SACSBD(SAC):
         super().set_env(env, force_reset=force_reset)
         assert self.env is not None
         self.env = self._wrap_latent(self.env)
+
+    def get_env(self) -> VecEnv | None:
+        """
+        The training env as it was given, without the wrappers :meth:`_wrap_latent` adds (z, the bonus): it emits
+        the env's own observations, which :meth:`predict` takes, and it is what SB3's ``EvalCallback`` compares
+        with its eval env, which stays plain since ``predict`` draws z itself.
+        """
+        env = self.env
+        if isinstance(env, DiversityReward):
+            env = env.venv
+        return env.venv if isinstance(env, self._latent_wrapper) else env
+
+    def learn(  # type: ignore[override]
+        self: SelfSACSBD,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfSACSBD:
+        """SAC's ``learn``; TensorBoard runs are named after the class (``SACSBD_1``, ``JointSBD_1``) by default."""
+        return super().learn(
+            total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
 
     def load_replay_buffer(self, path: Any, truncate_last_traj: bool = True) -> None:
         super().load_replay_buffer(path, truncate_last_traj)

@@ -1,9 +1,10 @@
 """Frozen primitives: the deterministic actor in NumPy."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_sbd import SACSBD, FrozenPrimitive, as_primitive
+from sb3_sbd import SACSBD, FrozenPrimitive, as_primitive, load_primitive
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +31,7 @@ def test_frozen_copy_does_not_follow_training(model, tmp_path):
     primitive = FrozenPrimitive.from_model(model)
     obs, z = np.zeros(3), np.ones(5)
     before = primitive.act(obs, z)
-    clone = SACSBD.load(_save(model, tmp_path), env=model.get_env().venv.envs[0])
+    clone = SACSBD.load(_save(model, tmp_path), env=model.get_env().envs[0])
     clone.learn(100)
     np.testing.assert_array_equal(primitive.act(obs, z), before)
 
@@ -79,3 +80,16 @@ def test_discriminator_travels_with_the_primitive(model, tmp_path):
     with th.no_grad():
         expected = model.discriminator.log_prob(th.as_tensor(obs, dtype=th.float32), th.as_tensor(z, dtype=th.float32))
     np.testing.assert_allclose(loaded.discriminator_log_prob(obs, z), expected.numpy(), rtol=1e-4, atol=1e-4)
+
+
+def test_npz_keeps_the_spaces_dtypes_without_warnings(tmp_path):
+    import warnings
+
+    env = gym.make("JacoPick-v0")  # float64 observations, as gymnasium's MuJoCo envs
+    model = SACSBD("MlpPolicy", env, learning_starts=10, batch_size=8, seed=0)
+    FrozenPrimitive.from_model(model).save(tmp_path / "p.npz")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # e.g. gymnasium's "Box low's precision lowered by casting to float32"
+        loaded = FrozenPrimitive.load(tmp_path / "p.npz")
+        load_primitive("jaco/pick-right")
+    assert loaded.observation_space == env.observation_space and loaded.action_space == env.action_space
