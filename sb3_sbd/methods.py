@@ -4,8 +4,9 @@ ICLR 2020, on its three composite tasks, run through RL Zoo: one hyperparameter 
 
 Each run is ``rl_zoo3 train --algo <algo> --env <task> -conf hyperparams/<file> -f <logs>/<method> --seed <seed>``,
 so runs land where RL Zoo puts them: ``<logs>/<method>/<algo>/<task>_<n>/``. This module only checks the names,
-checks that a modular method's primitives exist (and says how to make them), and chooses the evaluation schedule
-that ``python -m sb3_sbd.table`` reads (the last evaluation is the final policy's)::
+checks that a modular method's primitives exist (a method and task without them is skipped: the rest runs, then it
+says how to make them and exits with 2), and chooses the evaluation schedule that ``python -m sb3_sbd.table`` reads
+(the last evaluation is the final policy's)::
 
     python -m sb3_sbd.methods list
     python -m sb3_sbd.methods train rl-sbd AntPush-v0 --seeds 0 1 2
@@ -290,18 +291,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                     print(command + "".join(f" {arg}" for arg in [*steps, *zoo_args]))
                     zoo_train([*shlex.split(command)[2:], *steps, *zoo_args])
         return 0
-    missing = {(m, t): missing_primitives(m, t) for m in methods for t in tasks}
-    if any(missing.values()):
-        print(
-            "\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items() if paths), file=sys.stderr
-        )
-        return 2
+    missing = {(m, t): paths for m in methods for t in tasks if (paths := missing_primitives(m, t))}
+    if missing:
+        skipped = ", ".join(f"{get_method(m).label} on {t}" for m, t in missing)
+        print(f"Skipping {skipped}: primitives missing (how to make them is printed at the end)", file=sys.stderr)
     for method in methods:
         for task in tasks:
+            if (method, task) in missing:
+                continue
             for seed in args.seeds:
                 run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
                 print("rl_zoo3 train " + shlex.join([*run, *zoo_args]))
                 zoo_train([*run, *zoo_args])
+    if missing:
+        print("\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items()), file=sys.stderr)
+        return 2
     return 0
 
 

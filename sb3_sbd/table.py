@@ -6,11 +6,12 @@ success rate of each method on each composite task, mean +- the Bernoulli std sq
 evaluation episodes. A run's result is its last evaluation (``evaluations.npz`` of RL Zoo's ``EvalCallback``, which
 the runner schedules at the end of training)::
 
-    python -m sb3_sbd.table logs/ --out docs/results.md
+    python -m sb3_sbd.table logs/
 
-writes the Markdown table (plus the seeds and episodes behind every cell) and one learning-curve PNG per task next
-to it (``docs/results_<task>.png``: training success rate against env steps, the modular methods shifted right by
-their primitives' training steps, as the paper's Figure 5).
+writes the Markdown table (plus the seeds and episodes behind every cell) next to the runs (``logs/results.md``, or
+the file ``--out`` names) and one learning-curve PNG per task beside it (``logs/results_<task>.png``: training
+success rate against env steps, the modular methods shifted right by their primitives' training steps, as the
+paper's Figure 5).
 """
 
 from __future__ import annotations
@@ -144,7 +145,7 @@ def plot_curves(runs: Runs, out_dir: pathlib.Path, stem: str, window: int = 100)
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sb3_sbd.table", description=__doc__.split("\n\n")[0].strip())
     parser.add_argument("log_folder", help="root of the runs (the -f of python -m sb3_sbd.methods train)")
-    parser.add_argument("--out", default="docs/results.md", help="the Markdown file to write")
+    parser.add_argument("--out", default=None, help="the Markdown file to write (default: <log_folder>/results.md)")
     parser.add_argument("--window", type=int, default=100, help="episodes of the learning curves' moving average")
     args = parser.parse_args(argv)
     try:
@@ -157,7 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not runs.results:
         print(f"No finished runs under {args.log_folder}", file=sys.stderr)
         return 1
-    out = pathlib.Path(args.out)
+    out = pathlib.Path(args.out) if args.out else pathlib.Path(args.log_folder) / "results.md"
     out.parent.mkdir(parents=True, exist_ok=True)
     pngs = plot_curves(runs, out.parent, out.stem, args.window)
     text = "\n".join(

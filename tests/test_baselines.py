@@ -338,3 +338,16 @@ def test_missing_shipped_primitive_says_how_to_make_it():
     message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/fly-div0"])
     assert "bash examples/train_primitives.sh fly-div0" in message
     assert "python -m sb3_sbd.ship runs/primitives/fly-div0/sac_sbd/" in message and "--name jaco/fly-div0" in message
+
+
+def test_train_all_runs_what_it_can_then_says_what_it_skipped(tmp_path: pathlib.Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)  # no Ant primitives here
+    trained: list[list[str]] = []
+    monkeypatch.setattr(methods, "zoo_train", trained.append)
+    assert main(["train", "all", "AntPush-v0", "-n", "100"]) == 2
+    folders = [argv[argv.index("-f") + 1] for argv in trained]
+    assert folders == ["logs/rl", "logs/marl", "logs/rl-sbd", "logs/marl-sbd"], "the non-modular methods ran"
+    err = capsys.readouterr().err
+    assert err.startswith("Skipping Modular on AntPush-v0, Modular-SBD on AntPush-v0: primitives missing")
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("  rl_zoo3 train --algo sac_sbd --env AntMove"), "how to make them comes last"

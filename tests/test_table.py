@@ -93,3 +93,11 @@ def test_table_of_tiny_real_runs(tmp_path: pathlib.Path, monkeypatch) -> None:
     assert table.main(["logs", "--out", "results.md", "--window", "5"]) == 0
     text = (tmp_path / "results.md").read_text()
     assert "| RL | seeds 2, episodes 4: " in text and (tmp_path / "results_AntPush-v0.png").is_file()
+
+
+def test_default_output_is_next_to_the_runs(logs: pathlib.Path, tmp_path: pathlib.Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert table.main([str(logs), "--window", "2"]) == 0
+    assert "| RL | 0.375 +- 0.484 |  |" in (logs / "results.md").read_text()
+    assert (logs / "results_AntPush-v0.png").is_file()
+    assert not (tmp_path / "docs").exists(), "the project's docs/results.md is written only when --out names it"
