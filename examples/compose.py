@@ -20,27 +20,44 @@ import functools
 import pathlib
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
+import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.monitor import load_results
 
 import sb3_sbd  # noqa: F401  (registers the environments)
+from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
-from sb3_sbd.methods import TASKS, hierarchical_kwargs, hyperparams, primitive_available
+from sb3_sbd.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
 from sb3_sbd.methods import missing_primitives_message as missing_primitives_message_for
 from sb3_sbd.policies.meta_policy import MetaPolicy
+from sb3_sbd.progress import ProgressLog
+from sb3_sbd.rendering import check_rendering
 from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
-# The default primitives and T_low of a task are those of its RL Zoo entry (hyperparams/ppo.yml for Modular-SBD,
-# hyperparams/ppo_modular.yml for Modular), so this script and `rl_zoo3 train --algo ppo` compose the same skills.
+# The default primitives, T_low and PPO settings of a task are those of its RL Zoo entry (hyperparams/ppo.yml for
+# Modular-SBD, hyperparams/ppo_modular.yml for Modular), so that this script and
+# `rl_zoo3 train --algo ppo --env <task> -conf hyperparams/ppo.yml -n <timesteps>` train the same thing.
 METHOD = {False: "modular-sbd", True: "modular"}
+PPO_SETTINGS = ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "vf_coef")
 
 
 def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
     """The primitives per agent and the skill interval of a paper task's yml entry."""
     kwargs = hierarchical_kwargs(hyperparams(METHOD[modular], task))
     return kwargs["primitives"], int(kwargs.get("skill_interval", 1))
+
+
+def ppo_settings(env_id: str, modular: bool) -> dict[str, Any]:
+    """PPO's settings in the task's yml entry (the file's ``default`` entry for other envs)."""
+    if env_id in TASKS:
+        entry = hyperparams(METHOD[modular], env_id)
+    else:
+        entry = yaml.safe_load(get_method(METHOD[modular]).config_path.read_text())["default"]
+    return {key: entry[key] for key in (*PPO_SETTINGS, "ent_coef") if key in entry}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -73,8 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--timesteps", type=int, default=10_000, help="PPO training steps (meta steps)")
     parser.add_argument("--n-envs", type=int, default=1, help="parallel training envs (DummyVecEnv)")
-    parser.add_argument("--n-steps", type=int, default=1024, help="PPO rollout length per env")
-    parser.add_argument("--batch-size", type=int, default=64, help="PPO minibatch size")
+    parser.add_argument("--n-steps", type=int, default=None, help="PPO rollout length per env (default: the yml's)")
+    parser.add_argument("--batch-size", type=int, default=None, help="PPO minibatch size (default: the yml's)")
     parser.add_argument("--eval-episodes", type=int, default=20, help="deterministic evaluation episodes (the paper: 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of training (evaluation uses seed + 1000)")
     parser.add_argument(
@@ -126,14 +143,10 @@ def record_video(model: PPO, args: argparse.Namespace, wrapper: functools.partia
     base = gym.make(args.env, render_mode="rgb_array")
     frames_env = gym.wrappers.RenderCollection(base)
     env = wrapper(frames_env)
-    obs, _ = env.reset(seed=args.seed + 2000)
-    done = False
-    while not done:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, _ = env.step(action)
-        done = terminated or truncated
+    run_episode(env, predictor_policy(model), seed=args.seed + 2000)
     frames = frames_env.render()  # RenderCollection: the list of frames since the reset
     env.close()
+    # one frame per env step at the env's render_fps (sb3-sbd's envs: 1 / their step time, so real time)
     imageio.mimsave(path, frames, fps=base.metadata.get("render_fps", 30))  # type: ignore[arg-type]
     return len(frames)
 
@@ -145,6 +158,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if message:
         print(message, file=sys.stderr)
         return 2
+    if args.video:
+        check_rendering(args.env)  # fail now rather than after training
     behavior = not args.modular
     method = "Modular-SBD" if behavior else "Modular"
     skill_interval = args.skill_interval or (task_defaults(args.env, args.modular)[1] if args.env in TASKS else 1)
@@ -156,35 +171,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     env = make_vec_env(
         args.env, args.n_envs, args.seed, monitor_dir=str(log_dir), wrapper_class=wrapper, monitor_kwargs=monitor_kwargs
     )
-    model = PPO(
-        MetaPolicy,
-        env,
-        learning_rate=3e-4,
-        n_steps=args.n_steps,
-        batch_size=args.batch_size,
-        gamma=0.99,
-        gae_lambda=0.95,
-        clip_range=0.2,
-        vf_coef=0.5,
-        seed=args.seed,
-        verbose=args.verbose,
-        device="cpu",
-    )
+    settings = ppo_settings(args.env, args.modular)
+    settings.update({key: value for key in ("n_steps", "batch_size") if (value := getattr(args, key)) is not None})
+    model = PPO(MetaPolicy, env, seed=args.seed, verbose=args.verbose, device="cpu", **settings)
     skills = {agent: [pathlib.Path(path).name for path in paths] for agent, paths in primitives.items()}
-    print(f"{method} on {args.env}: skills {skills}, T_low = {skill_interval}, {args.timesteps} meta steps")
-    model.learn(args.timesteps)
+    print(f"{method} on {args.env}: skills {skills}, T_low = {skill_interval}, {args.timesteps:,} meta steps")
+    model.learn(args.timesteps, callback=ProgressLog(prefix="  training: "))
     model.save(log_dir / "meta_policy.zip")
 
+    print(f"evaluating {args.eval_episodes} deterministic episodes ...")
     eval_env = make_vec_env(args.env, 1, args.seed + 1000, wrapper_class=wrapper)
     result = evaluate_success(model, eval_env, n_eval_episodes=args.eval_episodes)
     print(f"success rate: {result} (mean return {result.returns.mean():.2f})")
 
     charged = {method: primitive_training_steps(path for paths in primitives.values() for path in paths)}
-    plot_success_curves({method: [log_dir]}, log_dir / "success_curve.png", primitive_steps=charged, title=args.env)
-    print(f"saved {log_dir / 'meta_policy.zip'} and {log_dir / 'success_curve.png'}")
+    episodes = len(load_results(str(log_dir)))
+    plot_success_curves(
+        {method: [log_dir]},
+        log_dir / "success_curve.png",
+        primitive_steps=charged,
+        window=max(1, min(100, episodes // 5)),  # a curve, not one mean, when a short run has few episodes
+        evaluations={method: result},
+        title=args.env,
+    )
+    made = [log_dir / "meta_policy.zip", log_dir / "success_curve.png"]
     if args.video:
         n_frames = record_video(model, args, wrapper, log_dir / "episode.mp4")
-        print(f"saved {log_dir / 'episode.mp4'} ({n_frames} frames)")
+        made.append(log_dir / "episode.mp4")
+        print(f"filmed one deterministic episode ({n_frames} frames)")
+    print("made: " + ", ".join(str(path) for path in made) + f" (and the Monitor log of {episodes} training episodes)")
+    if args.env in TASKS:  # with its default primitives
+        config = get_method(METHOD[args.modular]).config
+        print("next:")
+        print(f"  python examples/compose.py --env {args.env}{'' if args.modular else ' --modular'}   # the other method")
+        print(f"  python examples/compose.py --env {args.env} --timesteps 200000 --eval-episodes 100   # longer")
+        print(f"  rl_zoo3 train --algo ppo --env {args.env} -conf hyperparams/{config}   # the paper's budget, through RL Zoo")
     return 0
 
 

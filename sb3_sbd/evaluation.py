@@ -191,10 +191,12 @@ def plot_success_curves(
     window: int = 100,
     n_points: int = 200,
     title: str | None = None,
+    evaluations: Mapping[str, SuccessRate] | None = None,
 ) -> Figure:
     """
-    Write a PNG of success rate against env steps: one line per method (the mean over its seeds, with a band of one
-    standard deviation), each method's curve shifted right by the steps its primitives took to train.
+    Write a PNG of training success rate against env steps: one line per method (the mean over its seeds, with a
+    band of one standard deviation), each method's curve shifted right by the steps its primitives took to train.
+    Training episodes act stochastically; a final deterministic evaluation can be marked at the curve's end.
 
     :param runs: the log folders (one per seed) of each method, e.g. ``{"Modular-SBD": [...], "Modular": [...]}``
     :param path: the PNG file to write
@@ -203,18 +205,23 @@ def plot_success_curves(
     :param window: episodes of the moving average of each run
     :param n_points: points of the common step grid on which seeds are averaged
     :param title: the figure's title
+    :param evaluations: a deterministic evaluation of each method's final policy, drawn as a point at its end
     :return: the matplotlib figure
     """
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(6, 4))
     axes = figure.subplots()
+    fewest = None  # episodes of the shortest run, if shorter than the window
     for method, log_dirs in runs.items():
         offset = (primitive_steps or {}).get(method, 0)
         curves = [success_curve(log_dir, window) for log_dir in log_dirs]
         curves = [(x, y) for x, y in curves if len(x) > 0]
         if not curves:
             raise ValueError(f"No finished episodes in the logs of {method}: {list(log_dirs)}")
+        shortest = min(len(x) for x, _ in curves)
+        if shortest < window:
+            fewest = shortest if fewest is None else min(fewest, shortest)
         end = min(x[-1] for x, _ in curves)
         grid = np.linspace(min(x[0] for x, _ in curves), end, n_points)
         values = np.stack([np.interp(grid, x, y) for x, y in curves])
@@ -223,8 +230,23 @@ def plot_success_curves(
         (line,) = axes.plot(grid + offset, mean, label=label)
         if len(curves) > 1:
             axes.fill_between(grid + offset, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+        if evaluations and method in evaluations:
+            result = evaluations[method]
+            axes.errorbar(
+                [end + offset],
+                [result.mean],
+                yerr=[result.std],
+                fmt="o",
+                color=line.get_color(),
+                capsize=3,
+                label=f"{method}: deterministic evaluation, {result.mean:.2f} ({result.n_episodes} episodes)",
+            )
     axes.set_xlabel("environment steps")
-    axes.set_ylabel(f"success rate (moving average of {window} episodes)")
+    # the first points of a moving average (and all of a run shorter than the window) average fewer episodes
+    averaged = f"moving average of {window} episodes"
+    if fewest is not None:
+        averaged = f"moving average of up to {window} episodes; the shortest run has {fewest}"
+    axes.set_ylabel(f"training success rate\n({averaged})")
     axes.set_ylim(-0.02, 1.02)
     axes.grid(alpha=0.3)
     axes.legend(loc="best")

@@ -25,7 +25,8 @@ from sb3_sbd.sac_sbd import SACSBD
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "examples" / "compose.py"
-ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "PYTHONPATH": str(ROOT / "tests")}
+PYTHONPATH = os.pathsep.join([str(ROOT / "tests"), *filter(None, [os.environ.get("PYTHONPATH")])])  # toy_envs, and ours
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "PYTHONPATH": PYTHONPATH}
 
 
 def load_compose():
@@ -86,6 +87,8 @@ def test_small_run_on_a_toy_task(tmp_path, toy_primitives, capsys, modular) -> N
     assert compose.main(argv + (["--modular"] if modular else [])) == 0
     out = capsys.readouterr().out
     assert "success rate:" in out and "(3 episodes)" in out
+    assert "  training: 256/256 steps, " in out, "progress while it trains"
+    assert f"made: {tmp_path / 'meta_policy.zip'}, {tmp_path / 'success_curve.png'}, {tmp_path / 'episode.mp4'}" in out
     model = PPO.load(tmp_path / "meta_policy.zip", device="cpu")
     assert isinstance(model.policy, MetaPolicy)
     assert model.action_space.shape == ((2,) if modular else (2 + 2 * 5,))
