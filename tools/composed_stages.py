@@ -20,25 +20,20 @@ from stable_baselines3 import PPO
 
 import sb3_sbd  # noqa: F401  (registers the envs)
 from sb3_sbd.envs.jaco import scene
+from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.methods import load_meta_run
 
 
 def episode_facts(model: PPO, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
     core = env.unwrapped
-    obs, _ = env.reset(seed=seed)
     ppp = hasattr(core, "destination")
-    obj = core.data.xpos[core.model.body("block" if ppp else "bar").id]
-    container = core.data.xpos[core.model.body("container").id] if ppp else None
-    lift, contact, skills, done, info = 0.0, False, [], False, {}
-    while not done:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-        lift = max(lift, float(obj[2]) - scene.REST_HEIGHT["block" if ppp else "bar"])
-        contact = contact or bool(info.get("arm_contact", False))
-        skills.append(info["skills"])
+    obj_id = core.model.body("block" if ppp else "bar").id
+    rest = scene.REST_HEIGHT["block" if ppp else "bar"]
+    lifts: list[float] = []
+    episode = run_episode(env, predictor_policy(model), seed, on_step=lambda _: lifts.append(core.data.xpos[obj_id][2] - rest))
+    lift, obj = max(lifts), core.data.xpos[obj_id]
     if ppp:
-        assert container is not None
+        container = core.data.xpos[core.model.body("container").id]
         facts = {
             "lifted 5 cm": lift > 0.05,
             "container within 4 cm": math.dist(container[:2], core.destination[:2]) < 0.04,
@@ -46,8 +41,9 @@ def episode_facts(model: PPO, env: gym.Env, seed: int) -> tuple[dict[str, bool],
         }
     else:
         facts = {"lifted 7 cm": lift >= 0.07, "moved within 4 cm": math.dist(obj[:2], core.target[:2]) < 0.04}
-    facts |= {"arm-arm contact": contact, "success": bool(info["is_success"])}
-    return facts, np.array(skills)
+    contact = any(info.get("arm_contact", False) for info in episode.infos)
+    facts |= {"arm-arm contact": contact, "success": episode.success}
+    return facts, np.array([info["skills"] for info in episode.infos])
 
 
 def main() -> None:

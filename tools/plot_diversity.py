@@ -11,6 +11,7 @@ and the success rate of those episodes. A name is a shipped primitive or the mod
 from __future__ import annotations
 
 import argparse
+import functools
 import pathlib
 
 import gymnasium as gym
@@ -22,6 +23,7 @@ import numpy as np
 
 import sb3_sbd
 from sb3_sbd.callbacks import mean_pairwise_distance
+from sb3_sbd.episodes import run_episode
 from sb3_sbd.ship import run_facts
 
 # Per-agent observation layout of the Jaco envs (docs/envs_jaco.md): arm 18, hand 13 (position first), object 13.
@@ -41,15 +43,10 @@ def trajectories(name: str, latents: np.ndarray, seeds: list[int]) -> tuple[np.n
     successes = []
     for i, z in enumerate(latents):
         for j, seed in enumerate(seeds):
-            obs, _ = env.reset(seed=seed)
-            out[i, j, 0] = obs
-            for t in range(1, limit + 1):
-                obs, _, terminated, truncated, info = env.step(primitive.act(obs, z))
-                out[i, j, t] = obs
-                if terminated or truncated:
-                    out[i, j, t:] = obs
-                    break
-            successes.append(bool(info["is_success"]))
+            episode = run_episode(env, functools.partial(primitive.act, z=z), seed)
+            out[i, j, : episode.length + 1] = episode.observations
+            out[i, j, episode.length + 1 :] = episode.observations[-1]
+            successes.append(episode.success)
     return out, float(np.mean(successes))
 
 

@@ -18,26 +18,36 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd
+from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.ship import run_facts
+
+
+def episode_stages(model: sb3_sbd.SACSBD, env: gym.Env, object_id: int, seed: int) -> list[float]:
+    """Closest and final grip-object distance, largest lift, final object-goal xy distance, success of one episode."""
+    core = env.unwrapped
+    policy = predictor_policy(model, state=np.random.default_rng(seed).standard_normal(model.latent_dim))
+    heights: list[float] = []  # the first one right after the reset
+    reaches: list[float] = []
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        if not heights:
+            heights.append(float(core.data.xpos[object_id][2]))
+        return policy(obs)
+
+    def measure(_info: dict) -> None:
+        heights.append(float(core.data.xpos[object_id][2]))
+        reaches.append(math.dist(core._grip, core.data.xpos[object_id]))
+
+    episode = run_episode(env, act, seed, on_step=measure)
+    goal = getattr(core, "goal", getattr(core, "destination", None))
+    goal_distance = math.dist(core.data.xpos[object_id][:2], goal[:2]) if goal is not None else math.nan
+    return [min(reaches), max(heights) - heights[0], reaches[-1], goal_distance, float(episode.success)]
 
 
 def stages(model: sb3_sbd.SACSBD, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
     core = env.unwrapped
-    obj = core.data.xpos[core.model.body("container" if hasattr(core, "destination") else "block").id]
-    goal = getattr(core, "goal", getattr(core, "destination", None))
-    rows = []
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=seed + episode)
-        z = np.random.default_rng(seed + episode).standard_normal(model.latent_dim)
-        start_z, closest, lift, done, info = float(obj[2]), math.inf, 0.0, False, {}
-        while not done:
-            action, _ = model.predict(obs, state=z, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            closest = min(closest, math.dist(core._grip, obj))
-            lift = max(lift, float(obj[2]) - start_z)
-            done = terminated or truncated
-        goal_distance = math.dist(obj[:2], goal[:2]) if goal is not None else math.nan
-        rows.append([closest, lift, math.dist(core._grip, obj), goal_distance, float(info["is_success"])])
+    object_id = core.model.body("container" if hasattr(core, "destination") else "block").id
+    rows = [episode_stages(model, env, object_id, seed + episode) for episode in range(episodes)]
     names = ("closest_reach_m", "max_lift_m", "final_reach_m", "final_goal_xy_m", "success")
     return dict(zip(names, np.mean(rows, axis=0), strict=True))
 

@@ -15,21 +15,10 @@ import pathlib
 
 import gymnasium as gym
 import imageio
-from stable_baselines3 import PPO
 
 import sb3_sbd  # noqa: F401  (registers the envs)
+from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.methods import load_meta_run
-
-
-def run_episode(model: PPO, env: gym.Env, seed: int) -> bool:
-    """Run one deterministic episode from ``seed``; return whether it succeeded."""
-    obs, _ = env.reset(seed=seed)
-    done, info = False, {}
-    while not done:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-    return bool(info.get("is_success", False))
 
 
 def main() -> None:
@@ -44,12 +33,12 @@ def main() -> None:
 
     env = wrapper(gym.make(env_id))  # one env for all tries: each reset with its seed starts the same episode
     for seed in range(args.seed, args.seed + args.tries):
-        if run_episode(model, env, seed):
+        if run_episode(env, predictor_policy(model), seed).success:
             break
     else:
         raise SystemExit(f"No success in {args.tries} deterministic episodes (seeds {args.seed}-{seed}): nothing to film")
     frames_env = gym.wrappers.RenderCollection(gym.make(env_id, render_mode="rgb_array"))
-    replayed = run_episode(model, wrapper(frames_env), seed)
+    replayed = run_episode(wrapper(frames_env), predictor_policy(model), seed).success
     frames = frames_env.render()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     imageio.mimsave(args.out, frames, fps=frames_env.unwrapped.metadata.get("render_fps", 30))  # type: ignore[arg-type]

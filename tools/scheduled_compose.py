@@ -20,9 +20,11 @@ import math
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.mujoco import MujocoEnv
 
 import sb3_sbd
 from sb3_sbd.envs.jaco import scene
+from sb3_sbd.episodes import run_episode
 
 PRIMITIVES = {
     "JacoPickPushPlace-v0": {"right": ["jaco/pick-right", "jaco/place-center"], "left": ["jaco/push-left"]},
@@ -31,6 +33,29 @@ PRIMITIVES = {
         "left": ["jaco/pick-right", "jaco/place-towards-arm"],
     },
 }
+
+
+class Schedule:
+    """
+    The skill indices of one episode: pick (0) until the object has been up for ``hold`` steps or ``switch`` steps
+    have passed, then place (1); on Pick-Push-Place the left arm pushes (0) throughout.
+    """
+
+    def __init__(self, core: MujocoEnv, obj_id: int, bar_moving: bool, hold: int, switch: int) -> None:
+        self.core, self.obj_id, self.bar_moving, self.hold, self.switch = core, obj_id, bar_moving, hold, switch
+        self.above, self.t = 0, 0
+        self.switched_at: int | None = None
+        self.lifted = False  # whether the switch came from the object being up (not from the step limit)
+
+    def __call__(self, _obs: np.ndarray) -> np.ndarray:
+        height = self.core.data.xpos[self.obj_id][2]
+        up = height - scene.REST_HEIGHT["bar"] > 0.07 if self.bar_moving else height > 0.93
+        self.above = self.above + 1 if up else 0
+        if self.switched_at is None and (self.above >= self.hold or self.t >= self.switch):
+            self.switched_at, self.lifted = self.t, self.above >= self.hold
+        place = int(self.switched_at is not None)
+        self.t += 1
+        return np.array([place, place] if self.bar_moving else [place, 0])
 
 
 def main() -> None:
@@ -47,22 +72,16 @@ def main() -> None:
     env = sb3_sbd.HierarchicalSkillEnv(gym.make(args.env), primitives, skill_interval=1, behavior=False)
     core = env.unwrapped
     bar_moving = args.env == "JacoBarMoving-v0"
-    obj = core.data.xpos[core.model.body("bar" if bar_moving else "block").id]
+    obj_id = core.model.body("bar" if bar_moving else "block").id
     successes, lifted, xy_errors, heights, switches = [], 0, [], [], []
     for episode in range(args.episodes):
-        env.reset(seed=args.seed + episode)
-        place, above, t, done, info = False, 0, 0, False, {}
-        while not done:
-            up = obj[2] - scene.REST_HEIGHT["bar"] > 0.07 if bar_moving else obj[2] > 0.93
-            above = above + 1 if up else 0
-            if not place and (above >= args.hold or t >= args.switch):
-                place, lifted = True, lifted + (above >= args.hold)
-                switches.append(t)
-            skills = [int(place), int(place)] if bar_moving else [int(place), 0]
-            _, _, terminated, truncated, info = env.step(np.array(skills))
-            done, t = terminated or truncated, t + 1
-        successes.append(bool(info["is_success"]))
+        schedule = Schedule(core, obj_id, bar_moving, args.hold, args.switch)
+        successes.append(run_episode(env, schedule, seed=args.seed + episode).success)
+        lifted += schedule.lifted
+        if schedule.switched_at is not None:
+            switches.append(schedule.switched_at)
         if bar_moving:
+            obj = core.data.xpos[obj_id]
             xy_errors.append(math.dist(obj[:2], core.target[:2]))
             heights.append(float(obj[2] - core.target[2]))
     rate = float(np.mean(successes))
