@@ -200,7 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         made.append(log_dir / "episode.mp4")
         print(f"filmed one deterministic episode ({n_frames} frames)")
     print("made: " + ", ".join(str(path) for path in made) + f" (and the Monitor log of {episodes} training episodes)")
-    if args.env in TASKS:  # with its default primitives
+    if args.env in TASKS and not args.primitive:  # the commands below use the default primitives
         config = get_method(METHOD[args.modular]).config
         print("next:")
         print(f"  python examples/compose.py --env {args.env}{'' if args.modular else ' --modular'}   # the other method")

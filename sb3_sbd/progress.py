@@ -65,7 +65,7 @@ class ProgressLog(BaseCallback):
 
     def line(self, done: int) -> str:
         """The progress line after ``done`` steps of this ``learn()``."""
-        parts = [f"{self.prefix}{done:,}/{self._total:,} steps", f"{self.episodes} episodes"]
+        parts = [f"{self.prefix}{done:,}/{self._total:,} steps", f"{self.episodes} episode{'' if self.episodes == 1 else 's'}"]
         if self.successes:
             parts.append(f"success {np.mean(self.successes):.2f} over the last {len(self.successes)}")
         if self.returns:
