@@ -157,7 +157,7 @@ def render_without_display(utils_module: ModuleType | None = None) -> None:
         return original(*bound.args, **bound.kwargs)
 
     create_test_env._sb3_sbd_patched = True  # type: ignore[attr-defined]
-    utils_module.create_test_env = create_test_env
+    utils_module.create_test_env = create_test_env  # type: ignore[attr-defined]
 
 
 class _SavingPyplot:
@@ -186,4 +186,4 @@ def save_plots_without_display(plot_module: ModuleType) -> None:
     them: matplotlib falls back to its non-interactive Agg backend there, whose ``show()`` shows nothing.
     """
     if not has_display() and not isinstance(plot_module.plt, _SavingPyplot):
-        plot_module.plt = _SavingPyplot(plot_module.plt)
+        plot_module.plt = _SavingPyplot(plot_module.plt)  # type: ignore[attr-defined]
