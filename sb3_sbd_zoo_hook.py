@@ -2,11 +2,14 @@
 Import hook that plugs sb3-sbd into RL Zoo (``rl_zoo3 train/enjoy --algo sac_sbd``), loaded at interpreter start by
 ``sb3_sbd_zoo.pth``. It imports only the standard library; sb3_sbd itself is imported once rl_zoo3 is. Errors are
 not swallowed: if sb3_sbd fails to import, importing rl_zoo3 fails with the cause. Set ``SB3_SBD_NO_ZOO_HOOK=1`` to
-turn the hook off.
+turn the hook off. What it does to each module is in ``sb3_sbd.zoo`` and ``sb3_sbd.zoo_headless`` (``_TARGETS``):
+register the algorithms, make their yml the default config and, without a display, keep ``enjoy`` from opening a
+window for sb3-sbd's envs and make ``plot_train`` save its figure.
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.abc
 import importlib.machinery
 import os
@@ -14,11 +17,11 @@ import sys
 from types import ModuleType
 from typing import Any
 
-# Module rl_zoo3 imports -> the functions of sb3_sbd.zoo called with it right after it ran.
+# Module rl_zoo3 imports -> the functions (module.function) called with it right after it ran.
 _TARGETS = {
-    "rl_zoo3.utils": ("register_algos", "render_without_display"),
-    "rl_zoo3.exp_manager": ("patch_experiment_manager",),
-    "rl_zoo3.plots.plot_train": ("save_plots_without_display",),
+    "rl_zoo3.utils": ("sb3_sbd.zoo.register_algos", "sb3_sbd.zoo_headless.render_without_display"),
+    "rl_zoo3.exp_manager": ("sb3_sbd.zoo.patch_experiment_manager",),
+    "rl_zoo3.plots.plot_train": ("sb3_sbd.zoo_headless.save_plots_without_display",),
 }
 
 
@@ -43,12 +46,13 @@ class _PostImportLoader(importlib.abc.Loader):
 
     def exec_module(self, module: ModuleType) -> None:
         self._loader.exec_module(module)
-        try:
-            import sb3_sbd.zoo as zoo
-        except ImportError as e:
-            raise ImportError(f"sb3-sbd's RL Zoo hook could not import sb3_sbd: {e}") from e
         for action in self._actions:
-            getattr(zoo, action)(module)
+            module_name, _, function = action.rpartition(".")
+            try:
+                actions = importlib.import_module(module_name)
+            except ImportError as e:
+                raise ImportError(f"sb3-sbd's RL Zoo hook could not import {module_name}: {e}") from e
+            getattr(actions, function)(module)
 
 
 class _ZooFinder(importlib.abc.MetaPathFinder):

@@ -4,6 +4,7 @@
 default: &defaults
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
+  monitor_kwargs: dict(info_keywords=('is_success',))  # rl_zoo3 plot_train -y success
   learning_rate: !!float 3e-4
   batch_size: 256
   gamma: 0.99
@@ -14,7 +15,6 @@ default: &defaults
   gradient_steps: 50
   latent_dim: 5
   diversity_coef: 0.1
-  monitor_kwargs: dict(info_keywords=('is_success',))  # rl_zoo3 plot_train -y success
 
 JacoPick-v0:
   <<: *defaults

@@ -180,9 +180,11 @@ class SACSBD(SAC):
         with its eval env, which stays plain since ``predict`` draws z itself.
         """
         env = self.env
-        if isinstance(env, DiversityReward):
+        while isinstance(env, VecEnvWrapper):  # SACSBD's own wrappers are the outermost, down to the one adding z
+            if isinstance(env, self._latent_wrapper):
+                return env.venv
             env = env.venv
-        return env.venv if isinstance(env, self._latent_wrapper) else env
+        return self.env
 
     def learn(  # type: ignore[override]
         self: SelfSACSBD,

@@ -25,7 +25,8 @@ from sb3_sbd.sac_sbd import SACSBD
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "examples" / "compose.py"
-PYTHONPATH = os.pathsep.join([str(ROOT / "tests"), *filter(None, [os.environ.get("PYTHONPATH")])])  # toy_envs, and ours
+# The checkout under test first (not an installed copy), then the toy envs.
+PYTHONPATH = os.pathsep.join([str(ROOT), str(ROOT / "tests")])
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "PYTHONPATH": PYTHONPATH}
 
 

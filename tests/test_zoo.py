@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 import sb3_sbd_zoo_hook
-from sb3_sbd import zoo
+from sb3_sbd import zoo, zoo_headless
 from sb3_sbd.envs import ENV_IDS
 from sb3_sbd.zoo import ZOO_ALGOS, default_config, register_algos
 
@@ -88,8 +88,8 @@ def test_train_enjoy_record_in_process(tmp_path, monkeypatch, capsys):
     """The wiring of the README's RL Zoo commands, headless: train, enjoy without a window, record an mp4."""
     register_algos()  # what the hook does when rl_zoo3 is imported (test_import_hook_is_installed checks that)
     zoo.patch_experiment_manager()
-    zoo.render_without_display()
-    monkeypatch.setattr(zoo, "has_display", lambda: False)
+    zoo_headless.render_without_display()
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
     monkeypatch.chdir(tmp_path)
     hyper = ["learning_starts:150", "gradient_steps:5"]
     zoo_cli(
@@ -136,21 +136,21 @@ def test_enjoy_without_display_builds_no_window(monkeypatch):
         calls.append((env_id, should_render))
 
     module = types.SimpleNamespace(create_test_env=create_test_env)
-    zoo.render_without_display(module)  # type: ignore[arg-type]
-    monkeypatch.setattr(zoo, "has_display", lambda: False)
+    zoo_headless.render_without_display(module)  # type: ignore[arg-type]
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
     module.create_test_env("JacoPick-v0", should_render=True)
     module.create_test_env("JacoPick-v0", should_render=True, env_kwargs={"render_mode": "rgb_array"})  # record_video
     module.create_test_env("Pendulum-v1", should_render=True)  # not one of sb3-sbd's envs
-    monkeypatch.setattr(zoo, "has_display", lambda: True)
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: True)
     module.create_test_env("JacoPick-v0", should_render=True)
     assert calls == [("JacoPick-v0", False), ("JacoPick-v0", True), ("Pendulum-v1", True), ("JacoPick-v0", True)]
 
 
 def test_plots_without_display_are_saved(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(zoo, "has_display", lambda: False)
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
     module = types.SimpleNamespace(plt=plt)
-    zoo.save_plots_without_display(module)  # type: ignore[arg-type]
+    zoo_headless.save_plots_without_display(module)  # type: ignore[arg-type]
     module.plt.figure("Training Success Rate")
     module.plt.plot([0, 1], [0, 1])
     module.plt.show()
