@@ -48,7 +48,6 @@ def egl_display_initializes() -> bool:
     )(query_address)
     platform_display = ctypes.CFUNCTYPE(ctypes.c_void_p, ctypes.c_uint, ctypes.c_void_p, ctypes.c_void_p)(display_address)
     egl.eglInitialize.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
-    egl.eglTerminate.argtypes = [ctypes.c_void_p]
     devices = (ctypes.c_void_p * 16)()
     count = ctypes.c_int(0)
     if not query_devices(len(devices), devices, ctypes.byref(count)):
@@ -56,8 +55,9 @@ def egl_display_initializes() -> bool:
     major, minor = ctypes.c_int(), ctypes.c_int()
     for device in devices[: count.value]:
         display = platform_display(_EGL_PLATFORM_DEVICE, device, None)
+        # Left initialized: a device's display is one per process, so terminating it would also end the display
+        # mujoco.egl may already render with (initializing it again is a no-op).
         if display and egl.eglInitialize(display, ctypes.byref(major), ctypes.byref(minor)):
-            egl.eglTerminate(display)
             return True
     return False
 

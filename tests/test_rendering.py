@@ -46,6 +46,12 @@ def test_check_rendering_renders_a_frame():
     rendering.check_rendering("JacoPick-v0")
 
 
+def test_egl_probe_leaves_mujocos_display_working():
+    rendering.check_rendering("JacoPick-v0")  # mujoco.egl has its display now
+    assert rendering.egl_display_initializes()
+    rendering.check_rendering("JacoPick-v0")
+
+
 # gymnasium's OffScreenViewer.__del__ trips over the context it never made
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_check_rendering_names_the_backend_when_it_fails(monkeypatch):
