@@ -1,131 +1,176 @@
-"""JacoPick-v0: one arm picks up the block in front of it and holds it above the pick height."""
+"""JacoPick-v0: one arm picks up the block in front of it and holds it in the air (the reference's two_jaco_pick)."""
 
 from __future__ import annotations
 
 import math
 from typing import Any
 
-import numpy as np
+from gymnasium import utils
 
 from sb3_sbd.envs.jaco import scene
-from sb3_sbd.envs.jaco.base import JacoEnv, check_arm, quat_distance
+from sb3_sbd.envs.jaco.task import JacoTaskEnv, Observed, check_arm, grip_position
+
+REACHED = 0.04  # the reach term switches off once the grip centre has come this close to the block
+IN_HAND = 0.06  # grip-centre distance below which the block counts as in the hand
+IN_AIR = 0.02  # lift above the nominal start height above which the block counts as in the air
+HOLD_HEIGHT = 0.12  # lift above which an in-hand step counts as held
+PICK_CAP = 0.2  # the pick term grows with the lift up to this height
+MAX_DRIFT = 0.2  # the episode fails when the block's xy moves this far from its start
 
 
-class JacoPickEnv(JacoEnv):
+class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
     """
     ## Description
-    One Kinova Jaco arm (``arm="right"``, the default, or ``"left"``) picks up a 5 cm block that lies on
-    the table in front of it and holds it above the pick height; the other arm stays idle (zero
-    torque, gravity compensated). Appendix A of "Learning to Coordinate Manipulation Skills via Skill
-    Behavior Diversification" (Lee et al., ICLR 2020).
+    One Kinova Jaco arm (``arm="right"``, the default, or ``"left"``) picks up the 4 x 12 x 12 cm block
+    (0.216 kg) standing on the table in front of it and holds it in the air; the other arm is idle. The
+    paper's (Lee et al., ICLR 2020) pick primitive, as its reference implementation defines it
+    (``env/jaco/primitives/two_jaco_pick.py``).
 
     ## Action Space
-    ``Box(-1, 1, (9,), float32)``: torques as fractions of the limits (N m).
+    ``Box(-1, 1, (9,), float32)``: motor commands, times the gear (N m).
 
-    | Num | Action                      | Limit (N m) | Actuator            |
-    | --- | --------------------------- | ----------- | ------------------- |
-    | 0-2 | torques of joints 1-3       | 30.5        | ``{arm}_joint_1-3`` |
-    | 3-5 | torques of joints 4-6       | 6.8         | ``{arm}_joint_4-6`` |
-    | 6-8 | torques of fingers 1-3      | 5.0         | ``{arm}_hand_finger_1-3`` |
+    | Num | Action                     | Gear (N m) | Actuator                 |
+    | --- | -------------------------- | ---------- | ------------------------ |
+    | 0-1 | joints 1, 2                | 15         | ``{arm}_joint_1``, ``_2`` |
+    | 2-4 | joints 3, 4, 5             | 10         | ``{arm}_joint_3`` ... ``_5`` |
+    | 5   | joint 6 (hand roll)        | 2          | ``{arm}_joint_6``        |
+    | 6-8 | fingers 1-3 (close > 0)    | 10         | ``{arm}_finger_1`` ... ``_3`` |
 
     ## Observation Space
-    ``Box(-inf, inf, (44,), float64)``, positions relative to the arm's base (world-aligned axes):
+    ``Box(-inf, inf, (44,), float64)``, positions relative to the arm's base (world axes):
 
-    | Num   | Observation                                   | Unit  |
-    | ----- | --------------------------------------------- | ----- |
-    | 0-8   | joint positions: 6 arm joints, 3 fingers      | rad   |
-    | 9-17  | joint velocities, clipped to +-30             | rad/s |
-    | 18-20 | hand position                                 | m     |
-    | 21-24 | hand orientation (world quaternion w, x, y, z)| -     |
-    | 25-27 | hand linear velocity (world)                  | m/s   |
-    | 28-30 | hand angular velocity (world)                 | rad/s |
-    | 31-33 | block position                                | m     |
-    | 34-37 | block orientation (world quaternion)          | -     |
-    | 38-40 | block linear velocity                         | m/s   |
-    | 41-43 | block angular velocity                        | rad/s |
+    | Num   | Observation                                         | Unit  |
+    | ----- | --------------------------------------------------- | ----- |
+    | 0-8   | joint positions: 6 arm joints, 3 fingers            | rad   |
+    | 9-17  | joint velocities, clipped to +-30                   | rad/s |
+    | 18-20 | hand position                                       | m     |
+    | 21-24 | hand orientation (world quaternion w, x, y, z)      | -     |
+    | 25-27 | hand linear velocity (world, clipped)               | m/s   |
+    | 28-30 | hand angular velocity (world, clipped)              | rad/s |
+    | 31-33 | block position                                      | m     |
+    | 34-37 | block orientation (world quaternion)                | -     |
+    | 38-43 | block free-joint velocity (linear world, angular local, clipped) | m/s, rad/s |
 
     ## Rewards
-    The change per step of the potential ``500 (z - z0) - 100 d(gripper, block) - 1000 d_xy(block, block0)
-    - 1000 |q - q0|``, plus ``10 t_hold + 100 success - 1e-4 ||a||^2`` every step, with ``t_hold`` the
-    number of consecutive steps the block has been above the pick height; ``info`` holds each term
-    (``reward_height``, ``reward_reach``, ``reward_xy_drift``, ``reward_rotation``, ``reward_hold``,
-    ``reward_success``, ``reward_ctrl``).
+    With ``d`` the grip-centre-to-block distance and ``lift`` the block's height above 0.86 m. Potential
+    terms, paid as their change ``Phi(s') - Phi(s)``:
 
-    ## Start state
-    The arm in the start posture (grip centre 0.1 m above the block, hand pointing down, fingers open)
-    plus uniform joint noise; the block at 0.46 m ahead, 0.04 m right of the arm base with uniform
-    xy and yaw noise.
+    - ``reward_reach``: ``-100 d`` until ``d`` first drops below 0.04 m, then 0;
+    - ``reward_pick``: ``500 min(lift, 0.2)`` while the block is in the hand (``d < 0.06``) and in the air
+      (``lift >= 0.02``), else 0;
+    - ``reward_orientation``: ``300 cos`` of the angle between the hand-to-grip-centre vector and -z;
+    - ``reward_hold``: ``10 x`` the number of held steps (in the hand, ``lift > 0.12``; cumulative).
 
-    ## Episode end
-    Success (``info["is_success"]``): the block held above the pick height for ``hold_steps`` steps.
-    Terminated on failure: the block dropped after a lift, or off the table. Truncated after 100 steps
-    (the registration's ``max_episode_steps``).
+    Per-step terms, only while the block is in the hand and in the air: ``reward_stability_xy``
+    (``-1000 x`` the block's xy move in the step) and ``reward_stability_rotation`` (``1000 (cos_up +
+    cos_forward - 2)`` between its axes before and after the step). ``reward_success``: 100 once;
+    ``reward_ctrl``: ``-1e-4 ||a||^2``.
 
-    :param arm: ``"right"`` or ``"left"``
-    :param pick_height: the height (m) the block must be held above
-    :param hold_steps: consecutive steps above the pick height needed for success
-    :param drift_coef: weight of the block's xy displacement in the potential (the paper: 1000)
-    :param rotation_coef: weight of the block's rotation in the potential (the paper: 1000)
-    :param kwargs: see :class:`~sb3_sbd.envs.jaco.base.JacoEnv`
+    ## Starting State
+    Both arms in the reference's posture (grip centre 0.11 m from the block) with uniform noise +-0.005 on
+    joint positions and velocities; the block at (0.3, -+0.2, 0.86) plus a uniform draw in a 1.5 cm disk,
+    yaw within +-3 degrees.
+
+    ## Episode End
+    Success (terminates, ``info["is_success"]``): held for 20 steps in all and in the hand and in the air
+    now. Failure (terminates): the block's xy more than 0.2 m from its start, or the block below 0.8 m.
+    Truncation: 100 steps (the registration's ``max_episode_steps``).
+
+    ``info`` also holds ``grip_distance``, ``hold_steps`` and ``arm_contact``.
+
+    :param arm: the driven arm, ``"right"`` or ``"left"``
+    :param stability_xy_coef: weight of ``reward_stability_xy`` (the reference: 1000)
+    :param stability_rotation_coef: weight of ``reward_stability_rotation`` (the reference: 1000)
+    :param kwargs: ``frame_skip`` and the rendering arguments of :class:`~sb3_sbd.envs.jaco.task.JacoTaskEnv`
     """
 
+    potential_terms = ("reward_reach", "reward_pick", "reward_orientation", "reward_hold")
+    step_terms = ("reward_stability_xy", "reward_stability_rotation")
+
     def __init__(
-        self,
-        arm: str = "right",
-        pick_height: float = 0.93,
-        hold_steps: int = 20,
-        drift_coef: float = 1000.0,
-        rotation_coef: float = 1000.0,
-        **kwargs: Any,
+        self, arm: str = "right", stability_xy_coef: float = 1000.0, stability_rotation_coef: float = 1000.0, **kwargs: Any
     ) -> None:
-        check_arm(arm)
-        self.arm = arm
-        self._pick_height = pick_height
-        self._hold_steps = hold_steps
-        self._drift_coef = drift_coef
-        self._rotation_coef = rotation_coef
+        utils.EzPickle.__init__(
+            self, arm=arm, stability_xy_coef=stability_xy_coef, stability_rotation_coef=stability_rotation_coef, **kwargs
+        )
+        self.arm = check_arm(arm)
+        self._xy_coef = stability_xy_coef
+        self._rotation_coef = stability_rotation_coef
         super().__init__(
-            objects={"block": scene.object_start("block", arm)},
-            agents=[(arm, "block")],
-            pickle_kwargs={
-                "arm": arm,
-                "pick_height": pick_height,
-                "hold_steps": hold_steps,
-                "drift_coef": drift_coef,
-                "rotation_coef": rotation_coef,
-                **kwargs,
-            },
+            arms=[arm],
+            objects={"block": (*scene.OBJECT_XY[arm], scene.OBJECT_Z)},
+            observed={arm: Observed("block")},
+            contacts=None,
+            success_reward=100.0,
+            ctrl_cost_weight=1e-4,
+            object_radius=0.015,
+            object_yaw=0.05236,
             **kwargs,
         )
-        self._grip = self.data.site_xpos[self.model.site(f"{arm}_grip").id]
-        self._block_pos = self.data.xpos[self.model.body("block").id]
-        self._block_quat = self.data.xquat[self.model.body("block").id]
-        self._init_pos = np.zeros(3)
-        self._init_quat = np.zeros(4)
-        self._hold = 0
-        self._lifted = False
+        m, d = self.model, self.data
+        self._grip = grip_position(self, arm)
+        self._hand = d.xpos[m.body(f"{arm}_hand").id]
+        self._block = d.xpos[m.body("block").id]
+        self._block_rot = d.xmat[m.body("block").id]
+        self._start_xy = (0.0, 0.0)
+        self._last_xy = (0.0, 0.0)
+        self._last_rot = self._block_rot.copy()
+        self._reached = self._in_hand = self._in_air = False
+        self._hold_steps = 0
+        self.grip_distance = self._lift = 0.0
+        self._stability = (0.0, 0.0)
 
-    def _reset_task(self) -> None:
-        self._init_pos = self._block_pos.copy()
-        self._init_quat = self._block_quat.copy()
-        self._hold = 0
-        self._lifted = False
+    def _start_task(self) -> None:
+        block = self._block
+        self._start_xy = self._last_xy = (float(block[0]), float(block[1]))
+        self._last_rot = self._block_rot.copy()
+        self._hold_steps = 0
+        self._stability = (0.0, 0.0)
+        self._reached = False
+        self._measure()
+
+    def _measure(self) -> None:
+        """The in-hand and in-air tests of the current state, and the reach latch."""
+        self.grip_distance = math.dist(self._grip, self._block)
+        self._lift = float(self._block[2]) - scene.OBJECT_Z
+        self._in_hand = self.grip_distance < IN_HAND
+        self._in_air = self._lift >= IN_AIR
+        self._reached = self._reached or self.grip_distance < REACHED
+
+    def _update_task(self) -> None:
+        self._measure()
+        if self._in_hand and self._in_air and self._lift > HOLD_HEIGHT:
+            self._hold_steps += 1
+        # The block's move in this step, measured whether or not it is paid (the reference's order).
+        xy = (float(self._block[0]), float(self._block[1]))
+        rot, last = self._block_rot, self._last_rot
+        moved = math.dist(xy, self._last_xy)
+        # cos between the block's up axes and between its forward axes before and after the step
+        # (rows of the rotation matrices: the reference's up/forward vectors of a quaternion)
+        turned = float(rot[6:9] @ last[6:9]) + float(rot[3:6] @ last[3:6]) - 2.0
+        self._last_xy, self._last_rot = xy, rot.copy()
+        gated = self._in_hand and self._in_air
+        self._stability = (-self._xy_coef * moved, self._rotation_coef * turned) if gated else (0.0, 0.0)
 
     def _potentials(self) -> dict[str, float]:
-        block = self._block_pos
+        grip, hand = self._grip, self._hand
+        down = float(hand[2] - grip[2]) / math.dist(grip, hand)  # cos(grip - hand, -z)
         return {
-            "reward_height": 500.0 * (float(block[2]) - float(self._init_pos[2])),
-            "reward_reach": -100.0 * math.dist(self._grip, block),
-            "reward_xy_drift": -self._drift_coef * math.dist(block[:2], self._init_pos[:2]),
-            "reward_rotation": -self._rotation_coef * quat_distance(self._block_quat, self._init_quat),
+            "reward_reach": 0.0 if self._reached else -100.0 * self.grip_distance,
+            "reward_pick": 500.0 * min(self._lift, PICK_CAP) if self._in_hand and self._in_air else 0.0,
+            "reward_orientation": 300.0 * down,
+            "reward_hold": 10.0 * self._hold_steps,
         }
 
-    def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
-        z = float(self._block_pos[2])
-        above = z > self._pick_height
-        self._hold = self._hold + 1 if above else 0
-        self._lifted = self._lifted or above
-        success = self._hold >= self._hold_steps
-        dropped = self._lifted and z < self._init_pos[2] + 0.01
-        terms = {"reward_hold": 10.0 * self._hold, "reward_success": 100.0 * success}
-        return terms, dropped or scene.off_table(self._block_pos), success
+    def _step_rewards(self) -> dict[str, float]:
+        return {"reward_stability_xy": self._stability[0], "reward_stability_rotation": self._stability[1]}
+
+    def _is_success(self) -> bool:
+        return self._in_hand and self._in_air and self._hold_steps >= 20
+
+    def _is_failure(self) -> bool:
+        block = self._block
+        return math.dist((block[0], block[1]), self._start_xy) > MAX_DRIFT or block[2] < scene.TABLE_TOP_Z
+
+    def _diagnostics(self) -> dict[str, Any]:
+        return {**super()._diagnostics(), "grip_distance": self.grip_distance, "hold_steps": self._hold_steps}
