@@ -20,16 +20,20 @@ def test_scripted_pick_episodes_fill_the_buffer_with_z_and_successes():
     callback = DemonstrationCallback(PICK, episodes=2, noise_std=0.2)
     model.learn(50, callback=callback)
     assert model.num_timesteps == 50, "demonstration steps do not count as the learner's own"
-    assert callback.steps == 200 and model.replay_buffer.size() == 250
     assert callback.successes == [True, True]
     assert model.logger.name_to_value["demo/success_rate"] == 1.0
-    obs = model.replay_buffer.observations[:200, 0]
+    # success ends a JacoPick episode, so each demonstration is shorter than the 100-step limit
+    ends = np.flatnonzero(model.replay_buffer.dones[: callback.steps, 0])
+    assert len(ends) == 2 and ends[-1] == callback.steps - 1 and callback.steps < 200
+    assert model.replay_buffer.size() == callback.steps + 50
+    assert not model.replay_buffer.timeouts[ends, 0].any(), "a success end is stored as a termination"
+    obs = model.replay_buffer.observations[: callback.steps, 0]
     assert obs.shape[-1] == 44 + 5
-    for episode in (obs[:100], obs[100:]):  # z is fixed within an episode and differs between episodes
+    first, second = obs[: ends[0] + 1], obs[ends[0] + 1 :]
+    for episode in (first, second):  # z is fixed within an episode and differs between episodes
         assert np.allclose(episode[:, -5:], episode[0, -5:])
-    assert not np.allclose(obs[0, -5:], obs[100, -5:])
-    assert model.replay_buffer.timeouts[99, 0] == 1, "a time-limit end is stored as a truncation"
-    assert model.replay_buffer.rewards[:200].max() > 100, "the demonstrations reach the hold reward"
+    assert not np.allclose(first[0, -5:], second[0, -5:])
+    assert model.replay_buffer.rewards[ends, 0].min() > 100, "the demonstrations end with the success bonus"
 
 
 def test_resumed_run_is_not_seeded_twice_unless_it_anchors():

@@ -1,4 +1,5 @@
-"""JacoBarMoving-v0: two arms pick up a long bar together, carry it towards themselves and put it down."""
+"""JacoBarMoving-v0: two arms pick up a long bar together, carry it towards themselves and put it down (the
+reference's two_jaco_pmp)."""
 
 from __future__ import annotations
 
@@ -6,81 +7,110 @@ import math
 from typing import Any
 
 import numpy as np
+from gymnasium import utils
 
 from sb3_sbd.envs.jaco import scene
-from sb3_sbd.envs.jaco.base import JacoEnv
+from sb3_sbd.envs.jaco.task import JacoTaskEnv, Observed, grip_position
 
-LIFT_HEIGHT = 0.07  # the appendix's "0.7" is a typo for 7 cm
-MOVE_DISTANCE = 0.15
+LIFT = 0.07  # the pick stage's target lift of both bar ends
+PICKED = 0.02  # the pick stage ends once both ends are within this of the target lift (or above)
+#: the move: 0.15 m at 3.14 rad, i.e. towards the arms (the reference's ``move_dist`` and ``move_angle``)
+MOVE = (0.15 * math.cos(3.14), 0.15 * math.sin(3.14))
+ARRIVED = 0.04  # success: both ends this close (xy) to their targets ...
+DOWN = 0.02  # ... and the bar less than this above its start height
 
 
-class JacoBarMovingEnv(JacoEnv):
+class JacoBarMovingEnv(JacoTaskEnv, utils.EzPickle):
     """
     ## Description
-    Both Jaco arms pick up a 0.5 m bar lying across the table in front of them (each arm grasps it
-    0.2 m from its centre), lift it 7 cm, carry it 0.15 m towards the arms and put it back on the table
-    at the target (appendix A of Lee et al., ICLR 2020).
+    Both Jaco arms pick up a 4 x 51 x 12 cm bar (0.432 kg) lying across the table in front of them, each by
+    the end piece on its side, lift it 7 cm, carry it 0.15 m towards the arms and put it down (the paper's
+    Jaco Bar-Moving, as its reference implementation ``env/jaco/composite/two_jaco_pmp.py`` defines it).
 
     ## Spaces
-    Observation ``Box(-inf, inf, (88,), float64)``: agent "right" (0-43) then "left" (44-87), each laid
-    out as JacoPick's observation with the bar's grasp point on that arm's side (``bar_right`` /
-    ``bar_left``) as the object, so it sits where JacoPick's block does. Action ``Box(-1, 1, (18,),
-    float32)``: right arm 0-8, left arm 9-17. See :attr:`agents`.
+    Observation ``Box(-inf, inf, (88,), float64)``: agent "right" (0-43) then "left" (44-87), each laid out as
+    JacoPick's observation with the bar's end piece on that arm's side (``bar_right`` / ``bar_left``, 0.195 m
+    from the centre) as the object position and the bar's orientation and velocity; so each arm sees its end
+    where JacoPick's block would be. Action ``Box(-1, 1, (18,), float32)``: right arm 0-8, left arm 9-17.
 
     ## Rewards
-    Staged, as potential differences ``r = Phi(s') - Phi(s)`` with the paper's coefficients:
-    ``reward_reach`` (10, both grips to their grasp points), ``reward_pick`` (30, lift up to 7 cm),
-    ``reward_move`` (100, xy progress to the target, counted once lifted), ``reward_place`` (100,
-    lowering onto the table, counted once within 0.04 m of the target in xy), ``reward_success``
-    (100, once) and ``reward_ctrl``.
+    Potential terms, paid as their change, with ``h`` the end pieces' heights and ``h0`` the bar's start
+    height: ``reward_reach`` (``-10 max`` over the arms of ``d(grip, its end)``); ``reward_pick`` (``-30 max
+    |h - (h0 + 0.07)|`` until both ends are within 0.02 of that height or above it, then frozen);
+    ``reward_move`` (-50 until then, then ``-100 max d_xy(end, its target)``, the targets 0.15 m towards the
+    arms); ``reward_place`` (-50 until then, then ``-100 max |h - h0|``). ``reward_success``: 100 once;
+    ``reward_ctrl``: ``-1e-4 ||a||^2``.
 
-    ## Episode end
-    Success: the bar has been lifted 7 cm, and is back on the table within 0.04 m of the target in xy
-    and height. Terminated: the bar off the table. Truncated after 100 steps.
+    ## Starting State
+    Both arms in the reference's posture with uniform noise +-0.005 on joint positions and velocities; the bar
+    centred at (0.3, 0, 0.86) plus a uniform draw in a 5 mm disk.
 
-    :param kwargs: see :class:`~sb3_sbd.envs.jaco.base.JacoEnv`
+    ## Episode End
+    Success (terminates): after the pick stage, both ends within 0.04 m (xy) of their targets and the bar less
+    than 0.02 m above its start height. No other termination; truncation: 100 steps.
+
+    ``info`` also holds ``picked`` and ``arm_contact``.
+
+    :param kwargs: ``frame_skip`` and the rendering arguments of :class:`~sb3_sbd.envs.jaco.task.JacoTaskEnv`
     """
 
+    potential_terms = ("reward_reach", "reward_pick", "reward_move", "reward_place")
+
     def __init__(self, **kwargs: Any) -> None:
-        right = scene.object_start("bar", "right")
-        start = (right[0], right[1] + scene.BAR_GRASP_OFFSET, right[2])
-        # Towards the arms: the arm bases are at smaller x than the objects.
-        self.target = np.array([start[0] - MOVE_DISTANCE, start[1], start[2]])
+        utils.EzPickle.__init__(self, **kwargs)
         super().__init__(
-            objects={"bar": start},
-            agents=[("right", "bar_right"), ("left", "bar_left")],
-            pickle_kwargs=kwargs,
+            arms=["right", "left"],
+            objects={"bar": (*scene.BAR_XY, scene.OBJECT_Z)},
+            observed={"right": Observed("bar", "bar_right"), "left": Observed("bar", "bar_left")},
+            contacts=None,
+            success_reward=100.0,
+            ctrl_cost_weight=1e-4,
+            object_radius=0.005,
+            object_yaw=0.0,
             **kwargs,
         )
-        self._grips = [self.data.site_xpos[self.model.site(f"{arm}_grip").id] for arm in scene.ARMS]
-        self._handles = [self.data.site_xpos[self.model.site(f"bar_{arm}").id] for arm in scene.ARMS]
-        self._bar = self.data.xpos[self.model.body("bar").id]
-        self._lifted = False
-        self._succeeded = False
+        d, m = self.data, self.model
+        self._grips = [grip_position(self, arm) for arm in scene.ARMS]
+        self._ends = [d.geom_xpos[m.geom(f"bar_{arm}").id] for arm in scene.ARMS]
+        self._bar = d.xpos[m.body("bar").id]
+        self._start_height = 0.0
+        #: where each end piece goes (xy), and where the bar's centre goes (x, y, start height)
+        self.targets = [np.zeros(2), np.zeros(2)]
+        self.target = np.zeros(3)
+        self._picked = self._placed = False
+        self._pick = 0.0
+
+    def _start_task(self) -> None:
+        self._start_height = float(self._bar[2])
+        self.targets = [end[:2] + np.array(MOVE) for end in self._ends]
+        self.target = np.array([self._bar[0] + MOVE[0], self._bar[1] + MOVE[1], self._start_height])
+        self._picked = self._placed = False
+        self._update_task()
+
+    def _update_task(self) -> None:
+        lift = self._start_height + LIFT
+        if not self._picked:
+            self._pick = -30.0 * max(abs(float(end[2]) - lift) for end in self._ends)
+            self._picked = all(float(end[2]) - lift > -PICKED for end in self._ends)
+        if self._picked and not self._placed:
+            arrived = all(math.dist(end[:2], target) < ARRIVED for end, target in zip(self._ends, self.targets, strict=True))
+            self._placed = arrived and float(self._bar[2]) - self._start_height < DOWN
 
     def _potentials(self) -> dict[str, float]:
-        lift = float(self._bar[2]) - scene.REST_HEIGHT["bar"]
-        self._lifted = self._lifted or lift >= LIFT_HEIGHT
-        dist_xy = math.dist(self._bar[:2], self.target[:2])
-        near = self._lifted and dist_xy < 0.04
+        if self._picked:
+            move = -100.0 * max(math.dist(end[:2], target) for end, target in zip(self._ends, self.targets, strict=True))
+            place = -100.0 * max(abs(float(end[2]) - self._start_height) for end in self._ends)
+        else:
+            move = place = -50.0
         return {
-            "reward_reach": -10.0 * sum(math.dist(g, h) for g, h in zip(self._grips, self._handles, strict=True)),
-            "reward_pick": 30.0 * min(max(lift, 0.0), LIFT_HEIGHT) / LIFT_HEIGHT,
-            "reward_move": -100.0 * dist_xy if self._lifted else -100.0 * MOVE_DISTANCE,
-            "reward_place": -100.0 * abs(lift) if near else -100.0 * LIFT_HEIGHT,
+            "reward_reach": -10.0 * max(math.dist(grip, end) for grip, end in zip(self._grips, self._ends, strict=True)),
+            "reward_pick": self._pick,
+            "reward_move": move,
+            "reward_place": place,
         }
 
-    def _reset_task(self) -> None:
-        self._lifted = False
-        self._succeeded = False
+    def _is_success(self) -> bool:
+        return self._placed
 
-    def is_success(self) -> bool:
-        """Lifted once, and now within 0.04 m of the target in xy and in height."""
-        close_xy = math.dist(self._bar[:2], self.target[:2]) < 0.04
-        return self._lifted and close_xy and abs(float(self._bar[2]) - self.target[2]) < 0.04
-
-    def _evaluate(self) -> tuple[dict[str, float], bool, bool]:
-        success = self.is_success()
-        terms = {"reward_success": 100.0 * (success and not self._succeeded)}
-        self._succeeded = self._succeeded or success
-        return terms, scene.off_table(self._bar), success
+    def _diagnostics(self) -> dict[str, Any]:
+        return {**super()._diagnostics(), "picked": self._picked}

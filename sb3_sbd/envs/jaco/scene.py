@@ -42,6 +42,8 @@ TABLE_HALF_SIZE = (0.8, 0.8, 0.4)
 TABLE_TOP_Z = TABLE_CENTER[2] + TABLE_HALF_SIZE[2]
 #: the nominal object centre height of every task (the reference's ``init_pos_*[-1]``)
 OBJECT_Z = 0.86
+#: each object's start height (all at the reference's 0.86)
+REST_HEIGHT = dict.fromkeys(("block", "container", "bar"), OBJECT_Z)
 #: nominal object positions in front of each arm (the reference's ``init_pos_r`` / ``init_pos_l``)
 OBJECT_XY = {"right": (0.3, -0.2), "left": (0.3, 0.2)}
 BAR_XY = (0.3, 0.0)
@@ -53,6 +55,7 @@ BAR_MASS = 0.432
 BAR_END_OFFSET = 0.195  # the bar's end pieces (``bar_left`` / ``bar_right``) from its centre
 BAR_CENTRE_HALF_SIZE = (0.02, 0.135, 0.06)
 CONTAINER_MASS = 1.0
+CONTAINER_HALF_WIDTH = 0.13  # outside
 CONTAINER_FRICTION = (0.05, 0.005, 0.0001)
 OBJECT_FRICTION = (1.0, 1.0, 0.0001)
 
