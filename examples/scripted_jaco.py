@@ -1,7 +1,8 @@
 """
-Run the scripted Jaco controllers from the envs' own random starts and print their success rates.
+Run the scripted Jaco controllers from the envs' own random starts and print their success rates: the proof
+that each task is solvable in its physics (sb3_sbd/envs/jaco/scripted.py; they read the simulator state).
 
-    python examples/scripted_jaco.py --episodes 50
+    python examples/scripted_jaco.py --episodes 50 --composite-episodes 10
 """
 
 from __future__ import annotations
@@ -11,23 +12,34 @@ import argparse
 import gymnasium as gym
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
-from sb3_sbd.envs.jaco.scripted import ScriptedPick, ScriptedPlace, ScriptedPush
+from sb3_sbd.envs.jaco.scripted import (
+    ScriptedBarMoving,
+    ScriptedPick,
+    ScriptedPickPushPlace,
+    ScriptedPlace,
+    ScriptedPush,
+)
 
-CASES = (
+PRIMITIVES = (
     ("JacoPick-v0", {"arm": "right"}, ScriptedPick),
     ("JacoPick-v0", {"arm": "left"}, ScriptedPick),
     ("JacoPlaceCenter-v0", {}, ScriptedPlace),
     ("JacoPlaceTowardsArm-v0", {}, ScriptedPlace),
+    ("JacoPlaceTowardsArm-v0", {"arm": "left"}, ScriptedPlace),
     ("JacoPush-v0", {"arm": "left"}, ScriptedPush),
     ("JacoPush-v0", {"arm": "right"}, ScriptedPush),
 )
+COMPOSITES = (
+    ("JacoPickPushPlace-v0", {}, ScriptedPickPushPlace),
+    ("JacoBarMoving-v0", {}, ScriptedBarMoving),
+)
 
 
-def success_rate(env_id: str, kwargs: dict, script: type, episodes: int) -> float:
-    """The fraction of ``episodes`` (seeds 0 .. episodes-1) that end with ``info["is_success"]``."""
+def successes(env_id: str, kwargs: dict, script: type, episodes: int) -> int:
+    """How many of ``episodes`` (seeds 0 .. episodes-1) end with ``info["is_success"]``."""
     env = gym.make(env_id, **kwargs)
     policy = script(env)
-    successes = 0
+    count = 0
     for seed in range(episodes):
         obs, _ = env.reset(seed=seed)
         policy.reset()
@@ -35,18 +47,20 @@ def success_rate(env_id: str, kwargs: dict, script: type, episodes: int) -> floa
         while not done:
             obs, _, terminated, truncated, info = env.step(policy(obs))
             done = terminated or truncated
-        successes += bool(info["is_success"])
+        count += bool(info["is_success"])
     env.close()
-    return successes / episodes
+    return count
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--episodes", type=int, default=50, help="episodes per primitive task")
+    parser.add_argument("--composite-episodes", type=int, default=10, help="episodes per two-arm task")
     args = parser.parse_args()
-    for env_id, kwargs, script in CASES:
-        rate = success_rate(env_id, kwargs, script, args.episodes)
-        print(f"{env_id:24s} {kwargs!s:18s} {script.__name__:14s} success {rate:.0%} over {args.episodes} seeds")
+    for cases, episodes in ((PRIMITIVES, args.episodes), (COMPOSITES, args.composite_episodes)):
+        for env_id, kwargs, script in cases:
+            count = successes(env_id, kwargs, script, episodes)
+            print(f"{env_id:24s} {kwargs!s:18s} {script.__name__:22s} {count}/{episodes}")
 
 
 if __name__ == "__main__":

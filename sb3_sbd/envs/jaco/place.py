@@ -14,7 +14,7 @@ from gymnasium import utils
 
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.envs.jaco.place_starts import DEFAULT_PATH, HELD_HEIGHT, load_start_states, to_left_arm
-from sb3_sbd.envs.jaco.task import JOINT_NOISE, JacoTaskEnv, Observed, check_arm, grip_position
+from sb3_sbd.envs.jaco.task import JacoTaskEnv, Observed, check_arm, grip_position
 
 IN_HAND = 0.08  # the block counts as held while within this distance of the grip centre
 MOVE_DONE_XY = 0.06  # the move stage ends once the block is this close to the destination (xy) ...
@@ -90,7 +90,7 @@ class JacoPlaceEnv(JacoTaskEnv, utils.EzPickle):
 
     def _sample_start(self) -> tuple[np.ndarray, np.ndarray]:
         qpos = self._start_states[self.np_random.integers(len(self._start_states))].copy()
-        return qpos, self.np_random.uniform(-JOINT_NOISE, JOINT_NOISE, size=self.model.nv)
+        return qpos, self._velocity_noise()
 
     def _grasp_count(self) -> int:
         return sum(self.contacts(f"finger_{i}") > 0 for i in (1, 2, 3))

@@ -165,6 +165,18 @@ class JacoTaskEnv(MultiAgentMujocoEnv):
             qvel[v : v + 6] = rng.uniform(-JOINT_NOISE, JOINT_NOISE, size=6)
         return qpos, qvel
 
+    def _velocity_noise(self) -> np.ndarray:
+        """Uniform joint-velocity noise, drawn per arm (driven arms first), then per object."""
+        rng, m = self.np_random, self.model
+        qvel = np.zeros(m.nv)
+        for arm in (*self._driven, *self._idle):
+            v = self._robot_dof[arm]
+            qvel[v : v + 9] = rng.uniform(-JOINT_NOISE, JOINT_NOISE, size=9)
+        for name in self._objects:
+            v = int(m.joint(name).dofadr[0])
+            qvel[v : v + 6] = rng.uniform(-JOINT_NOISE, JOINT_NOISE, size=6)
+        return qvel
+
     def _start_task(self) -> None:
         """Reset the task's counters and record its start measurements (the start state is set)."""
 
