@@ -4,7 +4,6 @@
 default: &defaults
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
-  monitor_kwargs: dict(info_keywords=('is_success',))  # rl_zoo3 plot_train -y success
   learning_rate: !!float 3e-4
   batch_size: 256
   gamma: 0.99
@@ -16,29 +15,37 @@ default: &defaults
   latent_dim: 5
   diversity_coef: 0.1
 
+# sb3-sbd's envs record is_success in the Monitor (rl_zoo3 plot_train -y success); `default`, for other envs, does not.
 JacoPick-v0:
+  monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
   diversity_coef: 0.01
 
 JacoPlaceCenter-v0:
+  monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
 
 JacoPlaceTowardsArm-v0:
+  monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
 
 JacoPush-v0:
+  monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
 
 JacoPickPushPlace-v0:
+  monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
   n_timesteps: !!float 2e6
   buffer_size: 150000  # 1000 episodes of 150 steps
 
 JacoBarMoving-v0:
+  monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
   n_timesteps: !!float 2e6
 
 AntMove-v0: &ant
+  monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
   n_timesteps: !!float 5e5
   buffer_size: 200000  # 1000 episodes of 200 steps
