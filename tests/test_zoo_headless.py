@@ -1,0 +1,104 @@
+"""
+RL Zoo in-process and without a display: the wiring of the README's commands (train, enjoy, record_video), the import
+hook's loader, and the patches that keep enjoy from opening a window and make plot_train save its figure.
+"""
+
+import importlib.machinery
+import inspect
+import runpy
+import sys
+import types
+
+import matplotlib.pyplot as plt
+import pytest
+
+import sb3_sbd_zoo_hook
+from sb3_sbd import zoo, zoo_headless
+from sb3_sbd.zoo import register_algos
+
+
+def zoo_cli(monkeypatch, script: str, *argv: str) -> None:
+    """``rl_zoo3 <script> ...`` (``python -m rl_zoo3.record_video ...``) in this process."""
+    if script == "record_video":
+        monkeypatch.setattr(sys, "argv", ["record_video", *argv])
+        runpy.run_module("rl_zoo3.record_video", run_name="__main__")
+    else:
+        import rl_zoo3.cli
+
+        monkeypatch.setattr(sys, "argv", ["rl_zoo3", script, *argv])
+        rl_zoo3.cli.main()
+
+
+def test_train_enjoy_record_in_process(tmp_path, monkeypatch, capsys):
+    """The wiring of the README's RL Zoo commands, headless: train, enjoy without a window, record an mp4."""
+    register_algos()  # what the hook does when rl_zoo3 is imported (test_import_hook_is_installed checks that)
+    zoo.patch_experiment_manager()
+    zoo_headless.render_without_display()
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
+    monkeypatch.chdir(tmp_path)
+    hyper = ["learning_starts:150", "gradient_steps:5"]
+    zoo_cli(
+        monkeypatch, "train", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-n", "300", "-f", "logs", "--hyperparams", *hyper
+    )
+    out = capsys.readouterr().out
+    assert "sac_sbd.yml" in out, "the package's hyperparameter file is the default config"
+    run = tmp_path / "logs" / "sac_sbd" / "JacoPick-v0_1"
+    assert (run / "JacoPick-v0.zip").is_file()
+    assert "is_success" in (run / "0.monitor.csv").read_text().splitlines()[1], "rl_zoo3 plot_train -y success reads it"
+    zoo_cli(monkeypatch, "enjoy", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", "-n", "150")
+    captured = capsys.readouterr()
+    assert "Episode Length" in captured.out, "enjoy ran a full episode"
+    assert "no display, so no window" in captured.err
+    zoo_cli(monkeypatch, "record_video", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", "-n", "3")
+    assert list((tmp_path / "logs").rglob("*.mp4"))
+
+
+def test_hook_loader_delegates_what_it_does_not_override(tmp_path):
+    source = tmp_path / "some_module.py"
+    source.write_text("X = 1\n")
+    inner = importlib.machinery.SourceFileLoader("some_module", str(source))
+    loader = sb3_sbd_zoo_hook._PostImportLoader(inner, ())
+    assert loader.get_source("some_module") == "X = 1\n"
+    assert loader.get_filename("some_module") == str(source)
+    assert loader.is_package("some_module") is False
+    assert loader.get_code("some_module") is not None
+    with pytest.raises(AttributeError):
+        loader.no_such_method  # noqa: B018
+
+
+def test_hooked_rl_zoo3_modules_keep_their_source():
+    import rl_zoo3.utils
+
+    assert isinstance(rl_zoo3.utils.__spec__.loader, sb3_sbd_zoo_hook._PostImportLoader), "the hook loaded it"
+    assert "def create_test_env" in inspect.getsource(rl_zoo3.utils)
+
+
+def test_enjoy_without_display_builds_no_window(monkeypatch):
+    calls = []
+
+    def create_test_env(env_id, n_envs=1, stats_path=None, seed=0, log_dir=None, should_render=True, hyperparams=None,
+                        env_kwargs=None):  # fmt: skip
+        calls.append((env_id, should_render))
+
+    module = types.SimpleNamespace(create_test_env=create_test_env)
+    zoo_headless.render_without_display(module)  # type: ignore[arg-type]
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
+    module.create_test_env("JacoPick-v0", should_render=True)
+    module.create_test_env("JacoPick-v0", should_render=True, env_kwargs={"render_mode": "rgb_array"})  # record_video
+    module.create_test_env("Pendulum-v1", should_render=True)  # not one of sb3-sbd's envs
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: True)
+    module.create_test_env("JacoPick-v0", should_render=True)
+    assert calls == [("JacoPick-v0", False), ("JacoPick-v0", True), ("Pendulum-v1", True), ("JacoPick-v0", True)]
+
+
+def test_plots_without_display_are_saved(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
+    module = types.SimpleNamespace(plt=plt)
+    zoo_headless.save_plots_without_display(module)  # type: ignore[arg-type]
+    module.plt.figure("Training Success Rate")
+    module.plt.plot([0, 1], [0, 1])
+    module.plt.show()
+    plt.close("all")
+    assert (tmp_path / "training_success_rate.png").read_bytes()[:4] == b"\x89PNG"
+    assert "saved the figure to training_success_rate.png" in capsys.readouterr().err
