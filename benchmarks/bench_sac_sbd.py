@@ -1,14 +1,17 @@
 """
-Time SACSBD against stock SAC on the same env with the same networks, per env step, in one run; then the frozen
-inference path of a primitive against ``model.predict``. Prints the figures and their ratios.
+Time SACSBD against stock SAC on the same env with the same networks and the reference's schedule (50 gradient
+steps after every episode, batch 256, the policy acting from the first step): the time per env step of a whole
+``learn()`` and the time per gradient step inside it, the median over interleaved runs (SAC, SACSBD, SAC, ...);
+then the frozen inference path of a primitive against ``model.predict``. Prints the figures and their ratios.
 
-    python benchmarks/bench_sac_sbd.py [--env JacoPick-v0] [--steps 3000] [--repeats 2]
+    nice -n 10 python benchmarks/bench_sac_sbd.py [--env JacoPick-v0] [--steps 2000] [--repeats 5]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -18,21 +21,31 @@ from stable_baselines3 import SAC
 import sb3_sbd
 from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH
 
-PAPER = dict(learning_rate=3e-4, batch_size=256, gamma=0.99, tau=0.005, train_freq=(1, "episode"), gradient_steps=50)
+SCHEDULE = dict(
+    learning_rate=3e-4, batch_size=256, gamma=0.99, tau=0.005, train_freq=(1, "episode"), gradient_steps=50, learning_starts=0
+)
 
 
-def time_training(algo: str, env_id: str, steps: int, seed: int, discriminator_steps: float = 1.0) -> float:
-    """Seconds per env step of ``learn(steps)``, learning from the start (after one batch of random steps)."""
-    kwargs = dict(PAPER, learning_starts=256, buffer_size=steps, seed=seed, device="cpu")
+def time_training(algo: str, env_id: str, steps: int, seed: int, sbd_kwargs: dict[str, Any]) -> tuple[float, float]:
+    """Seconds per env step of ``learn(steps)`` and seconds per gradient step of its updates."""
+    kwargs = dict(SCHEDULE, buffer_size=steps, seed=seed, device="cpu")
     if algo == "sac":
-        model = SAC("MlpPolicy", env_id, policy_kwargs={"net_arch": DEFAULT_NET_ARCH}, **kwargs)
+        model: SAC = SAC("MlpPolicy", env_id, policy_kwargs={"net_arch": DEFAULT_NET_ARCH}, **kwargs)
     else:
-        model = sb3_sbd.SACSBD(
-            "MlpPolicy", env_id, diversity_coef=0.1, discriminator_gradient_steps=discriminator_steps, **kwargs
-        )
+        model = sb3_sbd.SACSBD("MlpPolicy", env_id, diversity_coef=0.1, **sbd_kwargs, **kwargs)
+    spent = [0.0]
+    train = model.train
+
+    def timed_train(gradient_steps: int, batch_size: int) -> None:
+        start = time.perf_counter()
+        train(gradient_steps, batch_size)
+        spent[0] += time.perf_counter() - start
+
+    model.train = timed_train  # type: ignore[method-assign]
     start = time.perf_counter()
     model.learn(steps)
-    return (time.perf_counter() - start) / steps
+    total = time.perf_counter() - start
+    return total / steps, spent[0] / max(model._n_updates, 1)
 
 
 def time_inference(env_id: str, calls: int) -> tuple[float, float]:
@@ -54,26 +67,38 @@ def time_inference(env_id: str, calls: int) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="JacoPick-v0", help="env id (default JacoPick-v0)")
-    parser.add_argument("--steps", type=int, default=3000, help="env steps per timed run")
-    parser.add_argument("--repeats", type=int, default=2, help="alternating runs of each algorithm")
+    parser.add_argument("--steps", type=int, default=2000, help="env steps per timed run")
+    parser.add_argument("--repeats", type=int, default=5, help="interleaved runs of each algorithm")
     parser.add_argument("--calls", type=int, default=5000, help="inference calls timed")
-    parser.add_argument(
-        "--discriminator-gradient-steps", type=float, default=1.0, help="SACSBD's discriminator updates per SAC update"
-    )
+    parser.add_argument("--discriminator-gradient-steps", type=float, default=1.0, help="SACSBD's fraction of steps")
+    parser.add_argument("--no-normalization", action="store_true", help="SACSBD without input normalisation")
     args = parser.parse_args()
     th.set_num_threads(1)
     gym.make(args.env).close()  # fail early on a wrong id
+    sbd_kwargs: dict[str, Any] = {"discriminator_gradient_steps": args.discriminator_gradient_steps}
+    if args.no_normalization:
+        sbd_kwargs["policy_kwargs"] = {"normalize_observations": False}
 
-    times: dict[str, list[float]] = {"sac": [], "sac_sbd": []}
+    per_step: dict[str, list[float]] = {"sac": [], "sac_sbd": []}
+    per_update: dict[str, list[float]] = {"sac": [], "sac_sbd": []}
     for repeat in range(args.repeats):
         for algo in ("sac", "sac_sbd"):
-            times[algo].append(time_training(algo, args.env, args.steps, repeat, args.discriminator_gradient_steps))
-    sac, sbd = min(times["sac"]), min(times["sac_sbd"])
-    print(f"env {args.env}, {args.steps} steps, best of {args.repeats}, torch threads 1, ", end="")
-    print(f"discriminator_gradient_steps={args.discriminator_gradient_steps}")
-    print(f"SAC     {sac * 1e3:.3f} ms/step")
-    print(f"SACSBD  {sbd * 1e3:.3f} ms/step")
-    print(f"ratio SACSBD / SAC = {sbd / sac:.3f}  (goal <= 1.05)")
+            step, update = time_training(algo, args.env, args.steps, repeat, sbd_kwargs)
+            per_step[algo].append(step)
+            per_update[algo].append(update)
+    print(f"env {args.env}, {args.steps} env steps per run, median of {args.repeats} interleaved runs, torch threads 1")
+    print(f"networks {DEFAULT_NET_ARCH}, SACSBD {sbd_kwargs}")
+    for algo, name in (("sac", "SAC   "), ("sac_sbd", "SACSBD")):
+        print(
+            f"{name}  {np.median(per_step[algo]) * 1e3:.3f} ms/env step, {np.median(per_update[algo]) * 1e3:.3f} ms/gradient "
+            f"step  (runs: {', '.join(f'{t * 1e3:.2f}' for t in per_step[algo])} ms/env step)"
+        )
+    ratios = np.array(per_step["sac_sbd"]) / np.array(per_step["sac"])
+    print(
+        f"ratio SACSBD / SAC per env step = {np.median(per_step['sac_sbd']) / np.median(per_step['sac']):.3f} "
+        f"(goal <= 1.05; pairwise {', '.join(f'{r:.3f}' for r in ratios)}); "
+        f"per gradient step = {np.median(per_update['sac_sbd']) / np.median(per_update['sac']):.3f}"
+    )
     predict, frozen = time_inference(args.env, args.calls)
     print(f"model.predict {predict * 1e6:.1f} us/call, FrozenPrimitive.act {frozen * 1e6:.1f} us/call")
     print(f"speed-up of the frozen path {predict / frozen:.1f}x")

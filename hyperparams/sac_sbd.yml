@@ -1,6 +1,10 @@
-# RL Zoo hyperparameters of SAC-SBD primitives (paper, Table 3): lr 3e-4, batch 256, gamma 0.99, tau 0.005,
-# 50 gradient steps after each episode, a replay buffer of 1000 episodes; diversity 0.01 for pick, 0.1 elsewhere.
-# The default config of `rl_zoo3 train --algo sac_sbd` (see sb3_sbd/zoo.py).
+# RL Zoo hyperparameters of SAC-SBD primitives, the reference's recipe (paper Table 3, clvrai/coordination
+# rl/config.py and README): lr 3e-4, batch 256, gamma 0.99, tau 0.005 (polyak 0.995), a replay buffer of 1000
+# episodes, 50 gradient steps after each episode, the policy acting from the first step (no random warm-up), target Q
+# clamped to +-1/(1-gamma) = +-100, the bonus on the state the action was taken in, inputs normalised inside the
+# policy (SACSBD's defaults), actor 2 x 64 and critics 2 x 64 (the reference code's networks, SACSBDPolicy's default);
+# diversity 0.01 for pick, 0.1 elsewhere; discriminator loss weight 10 for the Jaco pick, place-to-center and push
+# primitives, 1 elsewhere. The default config of `rl_zoo3 train --algo sac_sbd` (see sb3_sbd/zoo.py).
 default: &defaults
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
@@ -9,24 +13,30 @@ default: &defaults
   gamma: 0.99
   tau: 0.005
   buffer_size: 100000  # 1000 episodes of 100 steps
-  learning_starts: 1000
+  learning_starts: 0
   train_freq: [1, "episode"]
   gradient_steps: 50
   latent_dim: 5
   diversity_coef: 0.1
+  bonus_on: state
+  clamp_target_q: true
+  discriminator_loss_weight: 1.0
 
 JacoPick-v0:
   <<: *defaults
   diversity_coef: 0.01
+  discriminator_loss_weight: 10.0
 
 JacoPlaceCenter-v0:
   <<: *defaults
+  discriminator_loss_weight: 10.0
 
 JacoPlaceTowardsArm-v0:
   <<: *defaults
 
 JacoPush-v0:
   <<: *defaults
+  discriminator_loss_weight: 10.0
 
 JacoPickPushPlace-v0:
   <<: *defaults

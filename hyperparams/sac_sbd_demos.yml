@@ -5,11 +5,18 @@
 # actor back towards the demonstrations before every rollout; the learning rate is 10x below the paper's because a
 # cloned grasp breaks under a few hundred actor steps at 3e-4 (measured, docs/results.md).
 #
+# The shipped primitives were trained before SACSBD followed the reference's training (issue 12): the settings below
+# keep what they were trained with (raw inputs, the paper's networks, no target clamp, the bonus on s'). Demonstrations
+# and input normalisation have not been measured together.
+#
 #   rl_zoo3 train --algo sac_sbd --env JacoPick-v0 -conf hyperparams/sac_sbd_demos.yml
 #   bash examples/train_primitives.sh pick-right        # the same, as the shipped primitives were trained
 demos: &demos
   n_timesteps: !!float 3e4
   policy: 'MlpPolicy'
+  policy_kwargs: "dict(normalize_observations=False, net_arch=dict(pi=[64, 64, 64], qf=[128, 128]))"
+  clamp_target_q: false
+  bonus_on: next_state
   learning_rate: !!float 3e-5
   batch_size: 256
   gamma: 0.99

@@ -17,7 +17,14 @@ from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN
 
+from sb3_sbd.sac_sbd import SACSBD
+
 Controller = Callable[[np.ndarray], np.ndarray]
+
+
+def _network_inputs(model: SAC, observations: th.Tensor) -> th.Tensor:
+    """Observations as the model's networks read them (SACSBD normalises them inside its policy)."""
+    return model.policy.normalize(observations) if isinstance(model, SACSBD) else observations
 
 
 def resolve_controller(controller: str | Callable[[gym.Env], Controller]) -> Callable[[gym.Env], Controller]:
@@ -153,6 +160,8 @@ class DemonstrationCallback(BaseCallback):
                 if done:
                     self.successes.append(bool(infos[i].get("is_success", False)))
                     controllers[i].reset()
+        if isinstance(model, SACSBD):  # cloning is the update that follows these episodes: it sees their statistics
+            model.update_observation_statistics()
         # Kept apart for cloning: the replay buffer is circular and overwrites them in long runs.
         rows = (first_row + np.arange(self.steps // buffer.n_envs)) % buffer.buffer_size
         self._demo_obs = th.as_tensor(buffer.observations[rows].reshape(len(rows) * buffer.n_envs, -1), device=model.device)
@@ -189,7 +198,7 @@ class DemonstrationCallback(BaseCallback):
             raise TypeError("Behavior cloning needs SAC's squashed Gaussian actor (use_sde=False)")
         for _ in range(steps):
             idx = th.randint(0, len(obs), (self.bc_batch_size,), generator=generator).to(model.device)
-            latent = actor.latent_pi(actor.extract_features(obs[idx], actor.features_extractor))
+            latent = actor.latent_pi(actor.extract_features(_network_inputs(model, obs[idx]), actor.features_extractor))
             mean = actor.mu(latent)
             log_std = th.clamp(log_std_head(latent.detach()), LOG_STD_MIN, LOG_STD_MAX)
             mse = (th.tanh(mean) - actions[idx]).pow(2).mean()
@@ -214,12 +223,16 @@ class DemonstrationCallback(BaseCallback):
         ent_coef = th.exp(learned.detach()) if learned is not None else model.ent_coef_tensor
         for _ in range(self.bc_steps):
             data = model.replay_buffer.sample(self.bc_batch_size, env=model._vec_normalize_env)
+            observations = _network_inputs(model, data.observations)
+            next_observations = _network_inputs(model, data.next_observations)
             with th.no_grad():
-                next_actions, next_log_prob = model.actor.action_log_prob(data.next_observations)
-                next_q = th.cat(model.critic_target(data.next_observations, next_actions), dim=1).min(dim=1, keepdim=True)[0]
+                next_actions, next_log_prob = model.actor.action_log_prob(next_observations)
+                next_q = th.cat(model.critic_target(next_observations, next_actions), dim=1).min(dim=1, keepdim=True)[0]
                 next_q = next_q - ent_coef * next_log_prob.reshape(-1, 1)
                 target = data.rewards + (1 - data.dones) * model.gamma * next_q
-            current = model.critic(data.observations, data.actions)
+                if isinstance(model, SACSBD) and model.clamp_target_q:
+                    target = target.clamp(-1 / (1 - model.gamma), 1 / (1 - model.gamma))
+            current = model.critic(observations, data.actions)
             loss = 0.5 * sum(th.nn.functional.mse_loss(q, target) for q in current)  # type: ignore[assignment]
             model.critic.optimizer.zero_grad()
             loss.backward()

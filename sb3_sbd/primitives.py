@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import pathlib
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -14,13 +15,38 @@ from stable_baselines3.common.save_util import load_from_zip_file
 from torch import nn
 
 from sb3_sbd.policies.discriminator import LOG_STD_MAX, LOG_STD_MIN
+from sb3_sbd.policies.normalizer import NORMALIZED_CLIP, OBS_CLIP
 from sb3_sbd.save_util import read_sacsbd_metadata
 
 if TYPE_CHECKING:
     from sb3_sbd.sac_sbd import SACSBD
 
 _ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
-_FORMAT = "sb3-sbd-primitive-1"
+_FORMAT = "sb3-sbd-primitive-2"  # 2: input normalisation; 1 (read too): none
+_READABLE_FORMATS = ("sb3-sbd-primitive-1", _FORMAT)
+
+
+@dataclass(frozen=True)
+class InputNormalization:
+    """
+    The input normalisation a primitive was trained with (``ObservationNormalizer``): clip the raw input to
+    ``+-obs_clip``, standardise by ``mean`` and ``std``, clip to ``+-normalized_clip``.
+
+    :param mean: per feature of the observation with z appended
+    :param std: same shape as ``mean``
+    :param obs_clip: bound of the raw input
+    :param normalized_clip: bound of the normalised input
+    """
+
+    mean: np.ndarray
+    std: np.ndarray
+    obs_clip: float = OBS_CLIP
+    normalized_clip: float = NORMALIZED_CLIP
+
+    def __call__(self, x: np.ndarray, features: slice = slice(None)) -> np.ndarray:
+        """Normalise ``x``, whose last axis holds the ``features`` of the statistics."""
+        clipped = np.clip(x, -self.obs_clip, self.obs_clip)
+        return np.clip((clipped - self.mean[features]) / self.std[features], -self.normalized_clip, self.normalized_clip)
 
 
 class FrozenPrimitive:
@@ -28,7 +54,9 @@ class FrozenPrimitive:
     The deterministic actor of a trained SACSBD primitive, evaluated with NumPy: ``act(obs, z)`` returns the
     tanh-squashed mean action, scaled to the action space, without gradients, SB3 preprocessing or torch calls,
     because composition calls it every env step for every agent. Critics and optimizers are left behind (SPEC 3:
-    "actor weights only"); the discriminator's weights may travel along for analysis (:meth:`discriminator_log_prob`).
+    actor weights and normalisation statistics); the discriminator's weights may travel along for analysis
+    (:meth:`discriminator_log_prob`). A primitive trained with input normalisation carries its statistics
+    (``normalization``) and normalises its inputs as the trained policy did.
 
     :param weights: ``[(W, b), ...]`` of the hidden layers then the mean layer, ``W`` of shape (out, in)
     :param observation_space: the environment observation space the primitive was trained on (without z)
@@ -37,6 +65,7 @@ class FrozenPrimitive:
     :param activation: name of the hidden activation (``"ReLU"`` or ``"Tanh"``)
     :param metadata: free-form facts about the primitive (env id, diversity coefficient, ...)
     :param discriminator: ``[(W, b), ...]`` of the discriminator's hidden layers then its head, or None
+    :param normalization: the input normalisation of actor and discriminator, or None (inputs used as they are)
     """
 
     def __init__(
@@ -48,6 +77,7 @@ class FrozenPrimitive:
         activation: str = "ReLU",
         metadata: dict[str, Any] | None = None,
         discriminator: list[tuple[np.ndarray, np.ndarray]] | None = None,
+        normalization: InputNormalization | None = None,
     ) -> None:
         if activation not in _ACTIVATIONS:
             raise ValueError(f"Unsupported activation {activation!r}: frozen primitives support {sorted(_ACTIVATIONS)}")
@@ -68,6 +98,9 @@ class FrozenPrimitive:
             )
         self._low = action_space.low.astype(np.float64)
         self._half_range = 0.5 * (action_space.high - action_space.low).astype(np.float64)
+        if normalization is not None and np.shape(normalization.mean) != (in_dim,):
+            raise ValueError(f"Normalisation statistics of shape {np.shape(normalization.mean)} for an input of {in_dim}")
+        self.normalization = normalization
 
     @property
     def obs_dim(self) -> int:
@@ -91,6 +124,8 @@ class FrozenPrimitive:
                 f"act() got obs of shape {np.shape(obs)} and z of shape {np.shape(z)}; expected "
                 f"({self.obs_dim},) and ({self.latent_dim},)"
             )
+        if self.normalization is not None:
+            x = self.normalization(x)
         for w, b in self.weights[:-1]:
             x = self._act_fn(x @ w.T + b)
         w, b = self.weights[-1]
@@ -102,6 +137,8 @@ class FrozenPrimitive:
         if self.discriminator is None:
             raise ValueError("This primitive was frozen without its discriminator")
         x = np.asarray(obs, dtype=np.float64)
+        if self.normalization is not None:  # the discriminator reads the normalised state; its target is the raw z
+            x = self.normalization(x, slice(0, self.obs_dim))
         for w, b in self.discriminator[:-1]:
             x = self._act_fn(x @ w.T + b)
         w, b = self.discriminator[-1]
@@ -121,8 +158,14 @@ class FrozenPrimitive:
         latent_dim: int,
         activation: str = "ReLU",
         metadata: dict[str, Any] | None = None,
+        normalizer_kwargs: dict[str, float] | None = None,
     ) -> FrozenPrimitive:
-        """Build from a SACSBD policy state dict (the keys ``actor.latent_pi.*`` and ``actor.mu.*``)."""
+        """
+        Build from a SACSBD policy state dict (the keys ``actor.latent_pi.*`` and ``actor.mu.*``, and
+        ``obs_normalizer.mean`` and ``.std`` for a policy that normalises its inputs).
+
+        :param normalizer_kwargs: the policy's ``normalizer_kwargs`` (its clip bounds; default the reference's)
+        """
         if "actor.mu.weight" not in state_dict:
             raise ValueError("The policy state dict has no actor mean layer (actor.mu): not a SAC actor")
         actor = _mlp_layers(state_dict, "actor.latent_pi", "actor.mu")
@@ -131,7 +174,15 @@ class FrozenPrimitive:
             if "discriminator.head.weight" in state_dict
             else None
         )
-        return cls(actor, observation_space, action_space, latent_dim, activation, metadata, discriminator)
+        normalization = None
+        if "obs_normalizer.mean" in state_dict:
+            bounds = {k: float(v) for k, v in (normalizer_kwargs or {}).items() if k in ("obs_clip", "normalized_clip")}
+            normalization = InputNormalization(
+                state_dict["obs_normalizer.mean"].cpu().numpy().astype(np.float64),
+                state_dict["obs_normalizer.std"].cpu().numpy().astype(np.float64),
+                **bounds,
+            )
+        return cls(actor, observation_space, action_space, latent_dim, activation, metadata, discriminator, normalization)
 
     @classmethod
     def from_model(cls, model: SACSBD, metadata: dict[str, Any] | None = None) -> FrozenPrimitive:
@@ -146,6 +197,7 @@ class FrozenPrimitive:
             model.latent_dim,
             _activation_name(model.policy.activation_fn),
             info,
+            model.policy.normalizer_kwargs,
         )
 
     @classmethod
@@ -167,17 +219,25 @@ class FrozenPrimitive:
         activation = _activation_name(policy_kwargs.get("activation_fn", nn.ReLU))
         info = {"diversity_coef": data["diversity_coef"], "num_timesteps": data.get("num_timesteps"), "source": str(path)}
         return cls.from_state_dict(
-            state_dict, data["observation_space"], data["action_space"], data["latent_dim"], activation, info
+            state_dict,
+            data["observation_space"],
+            data["action_space"],
+            data["latent_dim"],
+            activation,
+            info,
+            policy_kwargs.get("normalizer_kwargs"),
         )
 
     def save(self, path: str | pathlib.Path) -> None:
-        """Write the actor weights, spaces and metadata to a small ``.npz`` (no pickles)."""
+        """Write the actor weights, normalisation statistics, spaces and metadata to a small ``.npz`` (no pickles)."""
+        norm = self.normalization
         header = {
             "format": _FORMAT,
             "latent_dim": self.latent_dim,
             "activation": self.activation,
             "n_layers": len(self.weights),
             "n_discriminator_layers": len(self.discriminator or []),
+            "normalization": None if norm is None else {"obs_clip": norm.obs_clip, "normalized_clip": norm.normalized_clip},
             "metadata": self.metadata,
         }
         arrays: dict[str, np.ndarray] = {
@@ -190,6 +250,8 @@ class FrozenPrimitive:
             arrays[f"w{i}"], arrays[f"b{i}"] = w.astype(np.float32), b.astype(np.float32)
         for i, (w, b) in enumerate(self.discriminator or []):
             arrays[f"dw{i}"], arrays[f"db{i}"] = w.astype(np.float32), b.astype(np.float32)
+        if norm is not None:  # the policy's float32 statistics, exactly
+            arrays["norm_mean"], arrays["norm_std"] = norm.mean.astype(np.float32), norm.std.astype(np.float32)
         np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)  # type: ignore[arg-type]
 
     @classmethod
@@ -197,15 +259,32 @@ class FrozenPrimitive:
         try:
             with np.load(path, allow_pickle=False) as archive:
                 header = json.loads(str(archive["header"]))
-                if header.get("format") != _FORMAT:
+                if header.get("format") not in _READABLE_FORMATS:
                     raise ValueError(f"{path} is not an sb3-sbd primitive file (format {header.get('format')!r})")
                 weights = [(archive[f"w{i}"], archive[f"b{i}"]) for i in range(header["n_layers"])]
                 disc = [(archive[f"dw{i}"], archive[f"db{i}"]) for i in range(header.get("n_discriminator_layers", 0))]
                 obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=np.float32)
                 act_space = spaces.Box(archive["act_low"], archive["act_high"], dtype=np.float32)
-        except (OSError, KeyError, json.JSONDecodeError) as e:
+                bounds = header.get("normalization")
+                normalization = (
+                    None
+                    if bounds is None
+                    else InputNormalization(
+                        archive["norm_mean"].astype(np.float64), archive["norm_std"].astype(np.float64), **bounds
+                    )
+                )
+        except (OSError, KeyError, TypeError, json.JSONDecodeError) as e:
             raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {e}") from e
-        return cls(weights, obs_space, act_space, header["latent_dim"], header["activation"], header["metadata"], disc or None)
+        return cls(
+            weights,
+            obs_space,
+            act_space,
+            header["latent_dim"],
+            header["activation"],
+            header["metadata"],
+            disc or None,
+            normalization,
+        )
 
     def __repr__(self) -> str:
         sizes = [w.shape[0] for w, _ in self.weights[:-1]]

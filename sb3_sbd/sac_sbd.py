@@ -9,20 +9,66 @@ import numpy as np
 import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, RolloutReturn, Schedule, TrainFreq
+from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv
+from torch.nn import functional as F
 
 from sb3_sbd.buffers import LatentReplayBuffer
 from sb3_sbd.latent_space import check_conditionable, latent_observation_space
-from sb3_sbd.policies.discriminator import Discriminator, bonus_from_log_q
+from sb3_sbd.policies.discriminator import Discriminator
+from sb3_sbd.policies.normalizer import EpisodeSums
 from sb3_sbd.policies.sac_policy import SACSBDPolicy
 from sb3_sbd.save_util import read_sacsbd_metadata
-from sb3_sbd.wrappers.diversity import DiversityReward, diversity_bonus
 from sb3_sbd.wrappers.latent import LatentVecEnv
 
 SelfSACSBD = TypeVar("SelfSACSBD", bound="SACSBD")
 BonusMode = Literal["collection", "relabel"]
+BonusOn = Literal["state", "next_state"]
+
+
+def check_sbd_arguments(
+    latent_dim: Any,
+    diversity_coef: Any,
+    bonus_mode: Any,
+    bonus_on: Any,
+    discriminator_gradient_steps: Any,
+    discriminator_loss_weight: Any,
+    clamp_target_q: Any,
+    n_steps: Any = 1,
+) -> None:
+    """
+    Refuse SACSBD arguments it cannot train with, with a message that names the argument. The constructor calls it,
+    and so does ``_setup_model`` for values that ``load(path, **kwargs)`` (and ``rl_zoo3 train -i ... -params``) set.
+
+    :raises ValueError: for the first argument out of its range
+    """
+    if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or latent_dim < 1:
+        raise ValueError(f"latent_dim must be a positive integer, got {latent_dim!r}")
+    if bonus_mode not in ("collection", "relabel"):
+        raise ValueError(f"bonus_mode must be 'collection' or 'relabel', got {bonus_mode!r}")
+    if bonus_on not in ("state", "next_state"):
+        raise ValueError(f"bonus_on must be 'state' (s_t, the reference) or 'next_state' (s'), got {bonus_on!r}")
+    if not _is_real(diversity_coef) or not np.isfinite(diversity_coef) or diversity_coef < 0:
+        raise ValueError(f"diversity_coef must be a finite number >= 0, got {diversity_coef!r}")
+    if not _is_real(discriminator_gradient_steps) or not 0 < discriminator_gradient_steps <= 1:
+        raise ValueError(
+            "discriminator_gradient_steps must be in (0, 1]: the discriminator trains inside the actor's update, at "
+            f"most once per SAC gradient step, got {discriminator_gradient_steps!r}"
+        )
+    if not _is_real(discriminator_loss_weight) or not np.isfinite(discriminator_loss_weight) or discriminator_loss_weight <= 0:
+        raise ValueError(f"discriminator_loss_weight must be a finite number > 0, got {discriminator_loss_weight!r}")
+    if not isinstance(clamp_target_q, (bool, np.bool_)):
+        raise ValueError(f"clamp_target_q must be True or False, got {clamp_target_q!r}")
+    if n_steps != 1:
+        raise ValueError("SACSBD does not support n-step returns (n_steps must be 1)")
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
 class SACSBD(SAC):
@@ -32,16 +78,27 @@ class SACSBD(SAC):
 
     A behavior embedding z ~ N(0, I) is drawn per env at every episode start and appended to the observation that
     actor and critics read (``LatentVecEnv``). A discriminator q_phi(z | s) learns on replay batches to recover z
-    from the observation, and the reward gets the diversity bonus ``diversity_coef * (log q_phi(z | s') - log p(z))``
+    from the state, and the reward gets the diversity bonus ``diversity_coef * (log q_phi(z | s_t) - log p(z))``
     so that different z give distinguishable variants of the skill. ``diversity_coef=0`` is plain
     latent-conditioned SAC (the primitives of the paper's Modular baseline).
 
+    Trained as the paper's reference implementation trains it (docs/sac_sbd.md lists each choice):
+
+    - every network reads its input normalised by running statistics of the observation with z, updated from
+      finished episodes (``policy_kwargs=dict(normalize_observations=False)`` turns this off); the replay buffer
+      keeps raw observations;
+    - the discriminator's loss ``-log q_phi(z | s)`` is added, times ``discriminator_loss_weight``, to the actor's
+      loss of each SAC gradient step, on the actor's batch, and both take their optimizer step after one backward;
+    - target Q values are clamped to ``+-1 / (1 - gamma)`` (``clamp_target_q``);
+    - the policy acts from the first step (``learning_starts=0``, no uniform-random warm-up).
+
     Two ways to give the bonus (``bonus_mode``):
 
-    - ``"collection"`` (default, as the paper's reference implementation): the ``DiversityReward`` wrapper adds the
-      bonus of the discriminator of the moment when the step is taken; the replay buffer stores the sum.
+    - ``"collection"`` (default, as the reference): each transition gets the bonus of the discriminator that was
+      current when the step was taken, stored in the replay buffer with the reward (``LatentReplayBuffer`` computes
+      it for a rollout's transitions in one batch before they are first sampled);
     - ``"relabel"`` (as DIAYN): the buffer stores the environment reward and the bonus is recomputed with the
-      current discriminator every time a batch is sampled (``LatentReplayBuffer``).
+      current discriminator every time a batch is sampled.
 
     ``model.observation_space`` is the environment's; the replay buffer and the networks hold observations with z
     appended. ``predict`` treats z as a recurrent state (see :meth:`predict`).
@@ -51,8 +108,16 @@ class SACSBD(SAC):
     :param latent_dim: size of the behavior embedding z (the paper: 5)
     :param diversity_coef: lambda_2, the weight of the diversity bonus (the paper: 0.01 for pick, 0.1 elsewhere)
     :param bonus_mode: ``"collection"`` or ``"relabel"``, see above
-    :param discriminator_gradient_steps: discriminator updates per SAC gradient step, each on its own batch;
-        a fraction trains it less often (0.2: 10 updates per 50 SAC steps), which cuts SACSBD's overhead over SAC
+    :param bonus_on: the state the discriminator reads, for the bonus and for its training: ``"state"`` (s_t, the one
+        the action was taken in, the reference) or ``"next_state"`` (s', the one it led to)
+    :param discriminator_gradient_steps: fraction of the SAC gradient steps whose actor update also trains the
+        discriminator, in (0, 1] (1: every step, the reference; 0.2: 10 of every 50, spread evenly)
+    :param discriminator_loss_weight: weight of the discriminator's loss in the actor's loss (the reference: 10 for
+        the Jaco pick, place-to-center and push primitives, 1 elsewhere). With Adam a constant weight changes the
+        update only through Adam's epsilon.
+    :param clamp_target_q: clamp the critics' target to ``+-1 / (1 - gamma)`` (the reference: +-100 at gamma 0.99)
+    :param learning_starts: steps before the first update; before it SB3 acts uniformly at random (default 0: the
+        policy acts from the first step and trains after the first rollout, as the reference)
     :param kwargs: every other argument of SB3's ``SAC`` (learning_rate, buffer_size, batch_size, train_freq, ...)
     """
 
@@ -68,30 +133,40 @@ class SACSBD(SAC):
         latent_dim: int = 5,
         diversity_coef: float = 0.1,
         bonus_mode: BonusMode = "collection",
+        bonus_on: BonusOn = "state",
         discriminator_gradient_steps: float = 1.0,
+        discriminator_loss_weight: float = 1.0,
+        clamp_target_q: bool = True,
         learning_rate: float | Schedule = 3e-4,
         buffer_size: int = 100_000,
+        learning_starts: int = 0,
         batch_size: int = 256,
         policy_kwargs: dict[str, Any] | None = None,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
-        if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or latent_dim < 1:
-            raise ValueError(f"latent_dim must be a positive integer, got {latent_dim!r}")
-        if bonus_mode not in ("collection", "relabel"):
-            raise ValueError(f"bonus_mode must be 'collection' or 'relabel', got {bonus_mode!r}")
-        if not np.isfinite(diversity_coef) or diversity_coef < 0:
-            raise ValueError(f"diversity_coef must be a finite number >= 0, got {diversity_coef!r}")
-        if not discriminator_gradient_steps > 0:
-            raise ValueError(f"discriminator_gradient_steps must be > 0, got {discriminator_gradient_steps!r}")
-        if kwargs.get("n_steps", 1) != 1:
-            raise ValueError("SACSBD does not support n-step returns (n_steps must be 1)")
+        check_sbd_arguments(
+            latent_dim,
+            diversity_coef,
+            bonus_mode,
+            bonus_on,
+            discriminator_gradient_steps,
+            discriminator_loss_weight,
+            clamp_target_q,
+            kwargs.get("n_steps", 1),
+        )
         if hasattr(env, "observation_space"):
             check_conditionable(env.observation_space)  # before SB3 suggests a policy SACSBD does not have
         self.latent_dim = int(latent_dim)
         self.diversity_coef = float(diversity_coef)
         self.bonus_mode = bonus_mode
-        self.discriminator_gradient_steps = discriminator_gradient_steps
+        self.bonus_on = bonus_on
+        self.discriminator_gradient_steps = float(discriminator_gradient_steps)
+        self.discriminator_loss_weight = float(discriminator_loss_weight)
+        self.clamp_target_q = bool(clamp_target_q)
+        # Fraction of a discriminator update owed (discriminator_gradient_steps < 1), carried across train() calls.
+        self._discriminator_credit = 0.0
+        self._episode_sums: EpisodeSums | None = None
         policy_kwargs = dict(policy_kwargs or {})
         if policy_kwargs.setdefault("latent_dim", self.latent_dim) != self.latent_dim:
             raise ValueError(
@@ -102,6 +177,7 @@ class SACSBD(SAC):
             env,
             learning_rate=learning_rate,
             buffer_size=buffer_size,
+            learning_starts=learning_starts,
             batch_size=batch_size,
             policy_kwargs=policy_kwargs,
             _init_setup_model=False,
@@ -113,13 +189,25 @@ class SACSBD(SAC):
     # ------------------------------------------------------------------ setup
 
     def _setup_model(self) -> None:
+        # load(path, **kwargs) sets attributes without the constructor: check them here too.
+        check_sbd_arguments(
+            self.latent_dim,
+            self.diversity_coef,
+            self.bonus_mode,
+            self.bonus_on,
+            self.discriminator_gradient_steps,
+            self.discriminator_loss_weight,
+            self.clamp_target_q,
+            getattr(self, "n_steps", 1),
+        )
         check_conditionable(self.observation_space)
         self.latent_observation_space = latent_observation_space(self.observation_space, self.latent_dim)
         if self.replay_buffer is None:
             self.replay_buffer_class = self.replay_buffer_class or LatentReplayBuffer
-            if self.bonus_mode == "relabel" and not issubclass(self.replay_buffer_class, LatentReplayBuffer):
+            if self.diversity_coef > 0 and not issubclass(self.replay_buffer_class, LatentReplayBuffer):
                 raise ValueError(
-                    f"bonus_mode='relabel' needs a LatentReplayBuffer (sub)class, got {self.replay_buffer_class.__name__}"
+                    "diversity_coef > 0 needs a LatentReplayBuffer (sub)class, which gives transitions their bonus; got "
+                    f"{self.replay_buffer_class.__name__}"
                 )
             # The buffer holds observations with z, so it is built here rather than by SB3 from observation_space.
             self.replay_buffer = self.replay_buffer_class(
@@ -142,23 +230,21 @@ class SACSBD(SAC):
 
     def _attach_bonus(self) -> None:
         if isinstance(self.replay_buffer, LatentReplayBuffer):
-            relabel = self.bonus_mode == "relabel" and self.diversity_coef > 0
-            self.replay_buffer.bonus_fn = self._bonus if relabel else None
+            self.replay_buffer.bonus_fn = self._bonus if self.diversity_coef > 0 else None
+            self.replay_buffer.relabel = self.bonus_mode == "relabel"
+            self.replay_buffer.bonus_on_next_state = self.bonus_on == "next_state"
 
     def _bonus(self, observations: th.Tensor) -> th.Tensor:
-        return diversity_bonus(self.discriminator, observations, self.diversity_coef)
+        return self.policy.diversity_bonus(observations, self.diversity_coef)
 
     def _wrap_latent(self, env: VecEnv) -> VecEnv:
-        """Wrap the training VecEnv: z per episode, and the bonus at collection time in ``"collection"`` mode."""
+        """Wrap the training VecEnv so that its observations carry z."""
         if self._vec_normalize_env is not None:
             raise ValueError(
-                "SACSBD does not support VecNormalize: the replay buffer must store z with every observation and the "
-                "bonus with every reward. Normalise inside the environment instead."
+                "SACSBD does not support VecNormalize: the replay buffer must store z with every observation. SACSBD "
+                "normalises observations inside its policy (policy_kwargs normalize_observations, on by default)."
             )
-        wrapped = self._latent_env(env)
-        if self.bonus_mode == "collection" and self.diversity_coef > 0:
-            wrapped = DiversityReward(wrapped, self.discriminator, self.diversity_coef)
-        return wrapped
+        return self._latent_env(env)
 
     def _latent_env(self, env: VecEnv) -> VecEnv:
         """The wrapper that gives every episode its z (here drawn from the prior; JointSBD's meta policy picks it)."""
@@ -181,32 +267,195 @@ class SACSBD(SAC):
             )
         self._attach_bonus()
 
+    # ------------------------------------------------------------------ collection
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        episodes_restart = reset_num_timesteps or self._last_obs is None  # SB3 then resets the env
+        result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        normalizer = self.policy.obs_normalizer
+        if normalizer is not None and (episodes_restart or self._episode_sums is None):
+            self._episode_sums = EpisodeSums(self.n_envs, normalizer)
+        return result
+
+    def _store_transition(
+        self,
+        replay_buffer: ReplayBuffer,
+        buffer_action: np.ndarray,
+        new_obs: np.ndarray | dict[str, np.ndarray],
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        if self._episode_sums is not None:
+            # The reference updates its normaliser with every observation of each finished episode, the last included.
+            self._episode_sums.add(self._last_obs)  # type: ignore[arg-type]
+            for i in np.flatnonzero(dones):
+                self._episode_sums.finish(int(i), infos[i].get("terminal_observation"))
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        train_freq: TrainFreq,
+        replay_buffer: ReplayBuffer,
+        action_noise: ActionNoise | None = None,
+        learning_starts: int = 0,
+        log_interval: int | None = None,
+    ) -> RolloutReturn:
+        # After the update that followed the last rollout, as the reference: the episodes it finished enter the
+        # normalisation statistics, once their transitions have the bonus of the statistics they were collected with.
+        self.update_observation_statistics()
+        return super().collect_rollouts(env, callback, train_freq, replay_buffer, action_noise, learning_starts, log_interval)
+
+    def update_observation_statistics(self) -> None:
+        """
+        Give the transitions stored since the last call their collection-time bonus, then add the episodes finished
+        since then to the normalisation statistics. SACSBD calls it before every rollout and at the end of ``learn``;
+        a callback that stores transitions and then trains on them (``DemonstrationCallback``) calls it in between.
+        """
+        if isinstance(self.replay_buffer, LatentReplayBuffer):
+            self.replay_buffer.score_new_transitions()
+        if self.policy.obs_normalizer is not None:
+            self.policy.obs_normalizer.apply_pending()
+
+    def learn(
+        self: SelfSACSBD,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "run",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfSACSBD:
+        super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)
+        self.update_observation_statistics()  # the last rollout's episodes, after its update
+        return self
+
+    def save_replay_buffer(self, path: Any) -> None:
+        if isinstance(self.replay_buffer, LatentReplayBuffer):
+            self.replay_buffer.score_new_transitions()
+        super().save_replay_buffer(path)
+
     # ------------------------------------------------------------------ training
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
-        super().train(gradient_steps, batch_size)
-        self._train_discriminator(max(1, round(gradient_steps * self.discriminator_gradient_steps)), batch_size)
-
-    def _train_discriminator(self, gradient_steps: int, batch_size: int) -> None:
+        """
+        SB3's SAC update (``SAC.train``) on normalised observations, with the target clamp and with the
+        discriminator's loss added to the actor's loss (one backward pass for both), as the reference's update.
+        """
         assert self.replay_buffer is not None
-        self._update_learning_rate(self.discriminator.optimizer)
-        losses, bonuses = [], []
-        for _ in range(gradient_steps):
-            states, z = self.policy.split(self.replay_buffer.sample(batch_size).next_observations)
-            log_q = self.discriminator.log_prob(states, z)
-            loss = -log_q.mean()
-            self.discriminator.optimizer.zero_grad()
-            loss.backward()
-            self.discriminator.optimizer.step()
-            # Logged as tensors and read once at the end: one sync instead of two per step.
-            losses.append(loss.detach())
-            bonuses.append(bonus_from_log_q(log_q.detach(), z).mean())
-        if losses:
-            loss_mean = th.stack(losses).mean().item()
-            self.logger.record("train/discriminator_loss", loss_mean)
-            self.logger.record("train/discriminator_log_likelihood", -loss_mean)
+        self.policy.set_training_mode(True)
+        optimizers = [self.actor.optimizer, self.critic.optimizer, self.discriminator.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers += [self.ent_coef_optimizer]
+        self._update_learning_rate(optimizers)
+        target_bound = 1.0 / (1.0 - self.gamma) if self.clamp_target_q else None
+
+        ent_coef_losses, ent_coefs = [], []
+        actor_losses, critic_losses = [], []
+        log_qs, bonuses = [], []  # tensors, read once at the end: one sync instead of two per step
+
+        for gradient_step in range(gradient_steps):
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+            observations = self.policy.normalize(replay_data.observations)
+            next_observations = self.policy.normalize(replay_data.next_observations)
+
+            if self.use_sde:
+                self.actor.reset_noise()
+
+            actions_pi, log_prob = self.actor.action_log_prob(observations)
+            log_prob = log_prob.reshape(-1, 1)
+
+            ent_coef_loss = None
+            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+                ent_coef = th.exp(self.log_ent_coef.detach())
+                assert isinstance(self.target_entropy, float)
+                ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
+                ent_coef_losses.append(ent_coef_loss.item())
+            else:
+                ent_coef = self.ent_coef_tensor
+            ent_coefs.append(ent_coef.item())
+
+            if ent_coef_loss is not None and self.ent_coef_optimizer is not None:
+                self.ent_coef_optimizer.zero_grad()
+                ent_coef_loss.backward()
+                self.ent_coef_optimizer.step()
+
+            with th.no_grad():
+                next_actions, next_log_prob = self.actor.action_log_prob(next_observations)
+                next_q_values = th.cat(self.critic_target(next_observations, next_actions), dim=1)
+                next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
+                next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
+                target_q_values = replay_data.rewards + (1 - replay_data.dones) * self.gamma * next_q_values
+                if target_bound is not None:
+                    target_q_values = target_q_values.clamp(-target_bound, target_bound)
+
+            current_q_values = self.critic(observations, replay_data.actions)
+            critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+            assert isinstance(critic_loss, th.Tensor)
+            critic_losses.append(critic_loss.item())
+            self.critic.optimizer.zero_grad()
+            critic_loss.backward()
+            self.critic.optimizer.step()
+
+            q_values_pi = th.cat(self.critic(observations, actions_pi), dim=1)
+            min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
+            actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+            actor_losses.append(actor_loss.item())
+
+            train_discriminator = self._discriminator_due()
+            if train_discriminator:
+                raw, normalized = (
+                    (replay_data.observations, observations)
+                    if self.bonus_on == "state"
+                    else (replay_data.next_observations, next_observations)
+                )
+                log_q, log_p = self.discriminator.clamped_log_probs(*self.policy.discriminator_inputs(raw, normalized))
+                log_qs.append(log_q.detach().mean())
+                bonuses.append((log_q.detach() - log_p).mean())
+                # The discriminator's parameters are not the actor's: the sum's gradient is each loss's own.
+                actor_loss = actor_loss - self.discriminator_loss_weight * log_q.mean()
+                self.discriminator.optimizer.zero_grad()
+
+            self.actor.optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor.optimizer.step()
+            if train_discriminator:
+                self.discriminator.optimizer.step()
+
+            if gradient_step % self.target_update_interval == 0:
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/ent_coef", np.mean(ent_coefs))
+        self.logger.record("train/actor_loss", np.mean(actor_losses))
+        self.logger.record("train/critic_loss", np.mean(critic_losses))
+        if len(ent_coef_losses) > 0:
+            self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
+        if log_qs:
+            log_likelihood = th.stack(log_qs).mean().item()
+            self.logger.record("train/discriminator_loss", -log_likelihood)
+            self.logger.record("train/discriminator_log_likelihood", log_likelihood)
             # the bonus of each batch under the discriminator before that batch's update
             self.logger.record("train/diversity_bonus", self.diversity_coef * th.stack(bonuses).mean().item())
+
+    def _discriminator_due(self) -> bool:
+        """Whether this SAC gradient step trains the discriminator too (``discriminator_gradient_steps`` of them)."""
+        self._discriminator_credit += self.discriminator_gradient_steps
+        if self._discriminator_credit >= 1.0 - 1e-9:
+            self._discriminator_credit -= 1.0
+            return True
+        return False
 
     # ------------------------------------------------------------------ acting
 
@@ -268,13 +517,19 @@ class SACSBD(SAC):
 
     @classmethod
     def load(cls: type[SelfSACSBD], path: Any, env: GymEnv | None = None, **kwargs: Any) -> SelfSACSBD:  # type: ignore[override]
-        """Load a saved SACSBD model (see SB3's ``load``); a corrupt or foreign file raises ``ValueError``."""
-        if isinstance(path, (str, pathlib.Path)):
-            read_sacsbd_metadata(path)
+        """
+        Load a saved SACSBD model (see SB3's ``load``); a corrupt or foreign file raises ``ValueError``, and so do
+        ``kwargs`` that the constructor would refuse (``check_sbd_arguments``).
+        """
+        if isinstance(path, (str, pathlib.Path)) and "bonus_on" not in read_sacsbd_metadata(path):
+            raise ValueError(
+                f"{path} was saved by an sb3-sbd without input normalisation (before bonus_on existed); SACSBD cannot "
+                "resume it. FrozenPrimitive.load reads its actor."
+            )
         return super().load(path, env=env, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "discriminator", "latent_observation_space"]
+        return [*super()._excluded_save_params(), "discriminator", "latent_observation_space", "_episode_sums"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts, variables = super()._get_torch_save_params()

@@ -20,7 +20,7 @@ from sb3_sbd import SACSBD, FrozenPrimitive, methods, shipped
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
-from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH
+from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH
 
 TOY = "TwoPointReach-v0"
 LAYOUT = [{"name": a.name, "obs_indices": a.obs_indices, "action_indices": a.action_indices} for a in TwoPointReach().agents]
@@ -77,7 +77,7 @@ def test_marl_joint_entropy_and_networks(marl: SAC) -> None:
     for (agent_actions, _), agent in zip(per_agent, marl.policy.agents, strict=True):
         assert th.allclose(actions[:, agent.action_indices.tolist()], agent_actions)
     linear = [m.out_features for m in marl.policy.actor.actors[0].latent_pi if isinstance(m, th.nn.Linear)]
-    assert linear == DEFAULT_NET_ARCH["pi"]
+    assert linear == PAPER_NET_ARCH["pi"]
     assert [m.out_features for m in marl.policy.critic.qf0 if isinstance(m, th.nn.Linear)] == [128, 128, 1]
 
 

@@ -25,7 +25,9 @@ from sb3_sbd.sac_sbd import SACSBD
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "examples" / "compose.py"
-ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "PYTHONPATH": str(ROOT / "tests")}
+# The checkout under test first (not an installed copy), then the toy envs.
+PYTHONPATH = os.pathsep.join([str(ROOT), str(ROOT / "tests")])
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "PYTHONPATH": PYTHONPATH}
 
 
 def load_compose():

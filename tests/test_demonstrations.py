@@ -64,7 +64,7 @@ def test_behavior_cloning_makes_the_actor_act_like_the_controller(ent_coef):
     model.learn(1, callback=callback)
     assert model.logger.name_to_value["demo/bc_mse"] < 0.01
     visited = model.replay_buffer.observations[:400:10, 0]  # the demonstrations' states, with their z
-    acted = model.actor(model.policy.obs_to_tensor(visited)[0], deterministic=True).detach().numpy()
+    acted = model.actor(model.policy.normalize(model.policy.obs_to_tensor(visited)[0]), deterministic=True).detach().numpy()
     error = np.abs(model.policy.unscale_action(acted)[:, 0] - [policy(o)[0] for o in visited])
     assert error.mean() < 0.1
     assert np.isfinite(model.logger.name_to_value["demo/critic_loss"])
@@ -76,7 +76,9 @@ def test_anchor_steps_pull_the_actor_back_after_sac_updates():
 
     def error_of(model):
         visited = model.replay_buffer.observations[:400:10, 0]
-        acted = model.actor(model.policy.obs_to_tensor(visited)[0], deterministic=True).detach().numpy()
+        acted = (
+            model.actor(model.policy.normalize(model.policy.obs_to_tensor(visited)[0]), deterministic=True).detach().numpy()
+        )
         return np.abs(model.policy.unscale_action(acted)[:, 0] - [policy(o)[0] for o in visited]).mean()
 
     errors = []

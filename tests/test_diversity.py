@@ -1,14 +1,13 @@
 """The diversity bonus and the discriminator that gives it."""
 
 import numpy as np
+import pytest
 import torch as th
-from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from torch.distributions import Independent, Normal
 
 from sb3_sbd import SACSBD
 from sb3_sbd.policies import Discriminator
-from sb3_sbd.wrappers import DiversityReward, LatentVecEnv, diversity_bonus
 
 
 def hand_bonus(disc: Discriminator, states: th.Tensor, z: th.Tensor, coef: float) -> th.Tensor:
@@ -22,8 +21,24 @@ def test_bonus_matches_hand_computation():
     th.manual_seed(0)
     disc = Discriminator(state_dim=3, latent_dim=5)
     states, z = th.randn(64, 3), th.randn(64, 5)
-    got = diversity_bonus(disc, th.cat([states, z], dim=1), coef=0.1)
+    got = 0.1 * disc.bonus(states, z)
     np.testing.assert_allclose(got.detach().numpy(), hand_bonus(disc, states, z, 0.1).detach().numpy(), rtol=1e-5, atol=1e-6)
+
+
+def test_policy_bonus_reads_the_normalised_state_and_the_raw_z():
+    model = SACSBD("MlpPolicy", "Pendulum-v1", seed=0)
+    normalizer = model.policy.obs_normalizer
+    rng = np.random.default_rng(0)
+    seen = 3.0 + 2.0 * rng.standard_normal((500, 8))
+    normalizer.add_pending(seen.sum(0), np.square(seen).sum(0), len(seen))
+    normalizer.apply_pending()
+    obs = th.as_tensor(rng.standard_normal((32, 8)), dtype=th.float32)
+    states = ((obs[:, :3] - normalizer.mean[:3]) / normalizer.std[:3]).clamp(-5, 5)
+    expected = hand_bonus(model.discriminator, states, obs[:, 3:], 0.5)
+    got = model.policy.diversity_bonus(obs, 0.5)
+    np.testing.assert_allclose(got.detach().numpy(), expected.detach().numpy(), rtol=1e-5, atol=1e-6)
+    raw_states = hand_bonus(model.discriminator, obs[:, :3], obs[:, 3:], 0.5)
+    assert not th.allclose(got, raw_states), "the statistics moved, so normalising changes the bonus"
 
 
 def test_log_prob_clamps():
@@ -36,33 +51,6 @@ def test_log_prob_clamps():
     assert disc.log_prob(th.zeros(1, 2), th.full((1, 5), 3.0)).item() < -1e6
 
 
-def test_wrapper_adds_bonus_of_next_observation():
-    th.manual_seed(1)
-    venv = LatentVecEnv(make_vec_env("Pendulum-v1", n_envs=2, seed=0), latent_dim=5, seed=0)
-    disc = Discriminator(3, 5)
-    env = DiversityReward(venv, disc, coef=0.5)
-    plain = LatentVecEnv(make_vec_env("Pendulum-v1", n_envs=2, seed=0), latent_dim=5, seed=0)
-    env.reset()
-    plain.reset()
-    actions = np.zeros((2, 1), dtype=np.float32)
-    obs, rewards, _, infos = env.step(actions)
-    obs_plain, rewards_plain, _, _ = plain.step(actions)
-    np.testing.assert_array_equal(obs, obs_plain)
-    expected = hand_bonus(disc, th.as_tensor(obs[:, :3]), th.as_tensor(obs[:, 3:]), 0.5).detach().numpy()
-    np.testing.assert_allclose(rewards - rewards_plain, expected, rtol=1e-4, atol=1e-5)
-    np.testing.assert_allclose([info["diversity_bonus"] for info in infos], expected, rtol=1e-4, atol=1e-5)
-
-
-def test_wrapper_refuses_mismatched_discriminator():
-    venv = LatentVecEnv(make_vec_env("Pendulum-v1", n_envs=1), latent_dim=5)
-    try:
-        DiversityReward(venv, Discriminator(4, 5), coef=0.1)
-    except ValueError as e:
-        assert "LatentVecEnv" in str(e)
-    else:
-        raise AssertionError("a discriminator of the wrong input size must be refused")
-
-
 def test_discriminator_input_size_checked():
     disc = Discriminator(3, 5)
     try:
@@ -73,19 +61,27 @@ def test_discriminator_input_size_checked():
         raise AssertionError("wrong input size must raise")
 
 
-def test_discriminator_learns_when_states_reveal_z():
-    """Fill the replay buffer with transitions whose states depend on z: the log-likelihood must rise."""
-    model = SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=2, diversity_coef=0.1, seed=0, learning_rate=3e-3)
+@pytest.mark.parametrize("bonus_on", ["state", "next_state"])
+def test_discriminator_learns_from_the_state_it_is_told_to_read(bonus_on):
+    """
+    A replay buffer whose s_t reveal z and whose s' do not: trained inside SAC's update, the discriminator's
+    log-likelihood rises when it reads s_t, and not when it reads s'.
+    """
+    model = SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=2, bonus_on=bonus_on, seed=0, learning_rate=3e-3)
     model.set_logger(configure(None, []))
     rng = np.random.default_rng(0)
     for _ in range(2000):
         z = rng.standard_normal(2).astype(np.float32)
         state = np.array([z[0], z[1], 0.0], dtype=np.float32) + 0.05 * rng.standard_normal(3).astype(np.float32)
-        obs = np.concatenate([state, z])[None]
-        model.replay_buffer.add(obs, obs, np.zeros((1, 1)), np.zeros(1), np.zeros(1), [{}])
-    model._train_discriminator(1, 1024)
+        next_state = rng.standard_normal(3).astype(np.float32)
+        obs, next_obs = np.concatenate([state, z])[None], np.concatenate([next_state, z])[None]
+        model.replay_buffer.add(obs, next_obs, np.zeros((1, 1)), np.zeros(1), np.zeros(1), [{}])
+    model.train(1, 1024)
     before = model.logger.name_to_value["train/discriminator_log_likelihood"]
-    model._train_discriminator(300, 256)
+    model.train(300, 256)
     after = model.logger.name_to_value["train/discriminator_log_likelihood"]
     assert before < -2.0
-    assert after > before + 3.0
+    if bonus_on == "state":
+        assert after > before + 3.0
+    else:
+        assert after < before + 1.0, "s' carries no information on z"

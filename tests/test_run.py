@@ -10,7 +10,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_sbd import SACSBD
 from sb3_sbd.buffers import LatentReplayBuffer
-from sb3_sbd.wrappers import DiversityReward, LatentVecEnv
+from sb3_sbd.wrappers import LatentVecEnv
 
 TINY = dict(learning_starts=50, batch_size=32, buffer_size=2000, seed=0)
 
@@ -50,29 +50,35 @@ def test_learn(bonus_mode, diversity_coef):
         assert logged["train/diversity_bonus"] == 0.0
 
 
-def test_wrappers_follow_the_bonus_mode():
+def test_buffer_follows_the_bonus_mode():
     collection = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.1, **TINY)
-    assert isinstance(collection.env, DiversityReward)
-    assert isinstance(collection.env.venv, LatentVecEnv)
-    assert collection.replay_buffer.bonus_fn is None
-    relabel = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.1, bonus_mode="relabel", **TINY)
-    assert isinstance(relabel.env, LatentVecEnv)
-    assert isinstance(relabel.replay_buffer, LatentReplayBuffer) and relabel.replay_buffer.bonus_fn is not None
+    assert isinstance(collection.env, LatentVecEnv), "the training env only adds z"
+    buffer = collection.replay_buffer
+    assert isinstance(buffer, LatentReplayBuffer) and buffer.bonus_fn is not None
+    assert not buffer.relabel and not buffer.bonus_on_next_state
+    relabel = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.1, bonus_mode="relabel", bonus_on="next_state", **TINY)
+    assert relabel.replay_buffer.relabel and relabel.replay_buffer.bonus_on_next_state
     plain = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.0, **TINY)
-    assert isinstance(plain.env, LatentVecEnv), "diversity_coef=0: latent-conditioned SAC without any bonus"
+    assert plain.replay_buffer.bonus_fn is None, "diversity_coef=0: latent-conditioned SAC without any bonus"
 
 
-def test_collection_mode_stores_bonus_and_relabel_mode_adds_it_at_sampling():
-    # Before learning starts the actions are seeded random ones and the discriminator does not change, so the
-    # rewards stored with coefficient 0 are the env's own and the difference is exactly the bonus.
+@pytest.mark.parametrize("bonus_on", ["state", "next_state"])
+def test_collection_mode_stores_bonus_and_relabel_mode_adds_it_at_sampling(bonus_on):
+    # Before learning starts the actions are seeded random ones and neither the discriminator nor the normalisation
+    # (no episode ends in 50 Pendulum steps) changes, so the rewards stored with coefficient 0 are the env's own and
+    # the difference is exactly the bonus.
     plain = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.0, **TINY).learn(50)
     env_rewards = plain.replay_buffer.rewards[:50, 0]
     for mode in ("collection", "relabel"):
-        model = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=1.0, bonus_mode=mode, **TINY).learn(50)
+        model = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=1.0, bonus_mode=mode, bonus_on=bonus_on, **TINY)
+        model.learn(50)
         buffer = model.replay_buffer
         batch = buffer._get_samples(np.arange(50))
-        bonus = model._bonus(batch.next_observations).detach().numpy()
+        states = batch.observations if bonus_on == "state" else batch.next_observations
+        bonus = model._bonus(states).detach().numpy()
         assert np.abs(bonus).max() > 1e-3
+        other = model._bonus(batch.next_observations if bonus_on == "state" else batch.observations).detach().numpy()
+        assert np.abs(bonus - other).max() > 1e-4, "s_t and s' give different bonuses, so the test can tell them apart"
         if mode == "collection":
             np.testing.assert_allclose(buffer.rewards[:50, 0], env_rewards + bonus, rtol=1e-5, atol=1e-5)
             np.testing.assert_allclose(batch.rewards.numpy().ravel(), buffer.rewards[:50, 0])
@@ -112,12 +118,12 @@ def test_success_rate_is_logged():
     assert rates and all(0.0 <= rate <= 1.0 for rate in rates)
 
 
-def test_default_networks_are_the_papers():
+def test_default_networks_are_the_reference_codes():
     model = SACSBD("MlpPolicy", "Pendulum-v1", **TINY)
     actor_layers = [m.out_features for m in model.actor.latent_pi if hasattr(m, "out_features")]
     critic_layers = [m.out_features for m in model.critic.qf0 if hasattr(m, "out_features")]
-    assert actor_layers == [64, 64, 64]
-    assert critic_layers == [128, 128, 1]
+    assert actor_layers == [64, 64]
+    assert critic_layers == [64, 64, 1]
     assert model.actor.latent_pi[0].in_features == 3 + 5
     assert model.discriminator.body[0].in_features == 3
     custom = SACSBD("MlpPolicy", "Pendulum-v1", policy_kwargs={"net_arch": [32, 32]}, **TINY)
@@ -140,6 +146,12 @@ def test_bad_bonus_mode_and_coefficient():
         SACSBD("MlpPolicy", "Pendulum-v1", bonus_mode="later")
     with pytest.raises(ValueError, match="diversity_coef"):
         SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=float("nan"))
+    with pytest.raises(ValueError, match="bonus_on"):
+        SACSBD("MlpPolicy", "Pendulum-v1", bonus_on="s_prime")
+    with pytest.raises(ValueError, match="discriminator_loss_weight"):
+        SACSBD("MlpPolicy", "Pendulum-v1", discriminator_loss_weight=0)
+    with pytest.raises(ValueError, match="clamp_target_q"):
+        SACSBD("MlpPolicy", "Pendulum-v1", clamp_target_q="yes")
 
 
 def test_unconditionable_observation_space():
@@ -160,10 +172,10 @@ def test_discriminator_update_ratio():
     model = SACSBD(
         "MlpPolicy", SuccessEnv(), discriminator_gradient_steps=0.2, train_freq=(1, "episode"), gradient_steps=10, **TINY
     )
-    calls = []
-    original = model._train_discriminator
-    model._train_discriminator = lambda steps, batch: calls.append(steps) or original(steps, batch)
     model.learn(70)
-    assert calls == [2, 2]  # episodes 6 and 7 are past learning_starts=50: 10 SAC steps, 2 discriminator steps each
-    with pytest.raises(ValueError, match="discriminator_gradient_steps"):
-        SACSBD("MlpPolicy", "Pendulum-v1", discriminator_gradient_steps=0)
+    assert model._n_updates == 20  # episodes 6 and 7 are past learning_starts=50
+    steps = {int(state["step"]) for state in model.discriminator.optimizer.state.values()}
+    assert steps == {4}, "2 discriminator updates in each episode's 10 SAC steps"
+    for bad in (0, 1.5):
+        with pytest.raises(ValueError, match="discriminator_gradient_steps"):
+            SACSBD("MlpPolicy", "Pendulum-v1", discriminator_gradient_steps=bad)

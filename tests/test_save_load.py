@@ -1,5 +1,6 @@
 """Save/load round trips of SACSBD: weights, discriminator, optimizers, predictions, replay buffer."""
 
+import json
 import zipfile
 
 import gymnasium as gym
@@ -8,7 +9,7 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from sb3_sbd import SACSBD
+from sb3_sbd import SACSBD, FrozenPrimitive
 
 TINY = dict(learning_starts=50, batch_size=32, buffer_size=2000, seed=0)
 
@@ -30,12 +31,13 @@ def assert_state_dicts_equal(a: dict, b: dict) -> None:
 @pytest.mark.parametrize("bonus_mode", ["collection", "relabel"])
 def test_round_trip(tmp_path, bonus_mode):
     model = SACSBD("MlpPolicy", "Pendulum-v1", bonus_mode=bonus_mode, diversity_coef=0.05, latent_dim=3, **TINY)
-    model.learn(150)
+    model.learn(250)  # one 200-step episode ends
     model.save(tmp_path / "model.zip")
     loaded = SACSBD.load(tmp_path / "model.zip", env=gym.make("Pendulum-v1"))
 
     assert (loaded.latent_dim, loaded.diversity_coef, loaded.bonus_mode) == (3, 0.05, bonus_mode)
-    assert_state_dicts_equal(model.policy.state_dict(), loaded.policy.state_dict())
+    assert model.policy.obs_normalizer.count.item() > 1, "episodes ended: the normalisation statistics moved"
+    assert_state_dicts_equal(model.policy.state_dict(), loaded.policy.state_dict())  # statistics included
     for name in ("actor", "critic", "discriminator"):
         original = getattr(model, name).optimizer.state_dict()
         restored = getattr(loaded, name).optimizer.state_dict()
@@ -49,7 +51,7 @@ def test_round_trip(tmp_path, bonus_mode):
         model.predict(obs, state=z, deterministic=True)[0], loaded.predict(obs, state=z, deterministic=True)[0]
     )
     loaded.learn(60, reset_num_timesteps=False)
-    assert loaded.num_timesteps == 210
+    assert loaded.num_timesteps == 310
 
 
 @pytest.mark.parametrize("bonus_mode", ["collection", "relabel"])
@@ -62,12 +64,13 @@ def test_replay_buffer_round_trip(tmp_path, bonus_mode):
     n = model.replay_buffer.pos
     for field in ("observations", "next_observations", "actions", "rewards", "dones"):
         np.testing.assert_array_equal(getattr(model.replay_buffer, field)[:n], getattr(loaded.replay_buffer, field)[:n])
-    # in relabel mode the bonus function is attached again, and sampling gives the same rewards
+    # the bonus function is attached again, and sampling gives the same rewards
     idx = np.arange(n)
     np.testing.assert_allclose(
         model.replay_buffer._get_samples(idx).rewards.numpy(), loaded.replay_buffer._get_samples(idx).rewards.numpy()
     )
-    assert (loaded.replay_buffer.bonus_fn is not None) == (bonus_mode == "relabel")
+    assert loaded.replay_buffer.bonus_fn is not None
+    assert loaded.replay_buffer.relabel == (bonus_mode == "relabel")
 
 
 def test_load_without_env_predicts(tmp_path):
@@ -105,3 +108,54 @@ def test_replay_buffer_of_another_shape_refused(tmp_path):
     model = SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=5, **TINY)
     with pytest.raises(ValueError, match="shape"):
         model.load_replay_buffer(tmp_path / "b.pkl")
+
+
+def test_unscored_transitions_are_scored_before_the_buffer_is_saved(tmp_path):
+    model = SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.5, **TINY).learn(60)
+    model.replay_buffer.add(*_transition(model), [{}])
+    assert model.replay_buffer.unscored_rows == 1
+    before = model.replay_buffer.rewards[60, 0]
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    assert model.replay_buffer.unscored_rows == 0 and model.replay_buffer.rewards[60, 0] != before
+
+
+def _transition(model):
+    obs = np.ones((1, 8), dtype=np.float32)
+    return obs, obs, np.zeros((1, 1)), np.zeros(1), np.zeros(1)
+
+
+BAD_ON_LOAD = [
+    ("diversity_coef", -1.0),
+    ("bonus_mode", "later"),
+    ("bonus_on", "s_prime"),
+    ("discriminator_gradient_steps", 2.0),
+    ("discriminator_loss_weight", float("inf")),
+    ("clamp_target_q", "no"),
+]
+
+
+@pytest.mark.parametrize(("name", "value"), BAD_ON_LOAD)
+def test_load_refuses_what_the_constructor_refuses(tmp_path, name, value):
+    """A resumed run (SB3's load kwargs, RL Zoo's -i ... -params) cannot set what SACSBD() would refuse."""
+    SACSBD("MlpPolicy", "Pendulum-v1", **TINY).save(tmp_path / "model.zip")
+    with pytest.raises(ValueError) as from_constructor:
+        SACSBD("MlpPolicy", "Pendulum-v1", **{name: value})
+    with pytest.raises(ValueError) as from_load:
+        SACSBD.load(tmp_path / "model.zip", env=gym.make("Pendulum-v1"), **{name: value})
+    assert str(from_load.value) == str(from_constructor.value)
+    assert name in str(from_load.value)
+
+
+def test_zip_of_an_older_sacsbd_is_refused_but_freezes(tmp_path):
+    SACSBD("MlpPolicy", "Pendulum-v1", **TINY).save(tmp_path / "new.zip")
+    with zipfile.ZipFile(tmp_path / "new.zip") as new, zipfile.ZipFile(tmp_path / "old.zip", "w") as old:
+        for name in new.namelist():
+            content = new.read(name)
+            if name == "data":
+                data = json.loads(content)
+                del data["bonus_on"]
+                content = json.dumps(data).encode()
+            old.writestr(name, content)
+    with pytest.raises(ValueError, match="without input normalisation"):
+        SACSBD.load(tmp_path / "old.zip")
+    assert FrozenPrimitive.load(tmp_path / "old.zip").act(np.zeros(3), np.zeros(5)).shape == (1,)

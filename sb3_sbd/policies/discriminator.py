@@ -64,11 +64,19 @@ class Discriminator(nn.Module):
         mean, log_std = self(states)
         return (-0.5 * ((z - mean) / log_std.exp()).pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(dim=-1)
 
+    def clamped_log_probs(self, states: th.Tensor, z: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """
+        log q_phi(z | s) and log p(z), each clamped to [-20, 20] as the reference implementation does: the first is
+        what the discriminator maximises (no gradient where it is clamped), their difference is the bonus.
+        """
+        return clamp_log_prob(self.log_prob(states, z)), clamp_log_prob(prior_log_prob(z))
+
     def bonus(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
         """The diversity bonus before its coefficient: clamp(log q_phi(z|s)) - clamp(log p(z)), one per row."""
-        return bonus_from_log_q(self.log_prob(states, z), z)
+        log_q, log_p = self.clamped_log_probs(states, z)
+        return log_q - log_p
 
 
-def bonus_from_log_q(log_q: th.Tensor, z: th.Tensor) -> th.Tensor:
-    """clamp(log q) - clamp(log p(z)), each clamped to [-20, 20] as the reference implementation does."""
-    return log_q.clamp(-LOG_PROB_CLAMP, LOG_PROB_CLAMP) - prior_log_prob(z).clamp(-LOG_PROB_CLAMP, LOG_PROB_CLAMP)
+def clamp_log_prob(log_prob: th.Tensor) -> th.Tensor:
+    """A log-density clamped to [-20, 20], as the reference implementation clamps each of log q and log p."""
+    return log_prob.clamp(-LOG_PROB_CLAMP, LOG_PROB_CLAMP)

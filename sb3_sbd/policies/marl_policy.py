@@ -31,7 +31,7 @@ from torch import nn
 
 from sb3_sbd.envs.agents import AgentLayout, check_layout, get_agents
 from sb3_sbd.policies.discriminator import Discriminator
-from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH, SACSBDPolicy
+from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH, SACSBDPolicy
 
 AgentsSpec: TypeAlias = str | Sequence[AgentLayout | Mapping[str, Any]]
 
@@ -194,7 +194,7 @@ class MARLPolicy(SACPolicy):
             observation_space,
             action_space,
             lr_schedule,
-            net_arch=DEFAULT_NET_ARCH if net_arch is None else net_arch,
+            net_arch=PAPER_NET_ARCH if net_arch is None else net_arch,
             activation_fn=activation_fn,
             **kwargs,
         )
@@ -236,7 +236,7 @@ class MultiAgentDiscriminator(nn.Module):
     One discriminator q_phi_i(z_i | s_i) per agent, on the agent's own sub-observation and its own behavior
     embedding; log-probabilities and diversity bonuses are summed over the agents. It has the interface of
     :class:`~sb3_sbd.policies.discriminator.Discriminator` on the joint observation and the agents' embeddings
-    concatenated, so SACSBD's discriminator training and ``DiversityReward`` use it unchanged.
+    concatenated, so SACSBD's discriminator training and diversity bonus use it unchanged.
 
     :param agents: the agent layout (indices into the env observation, without z)
     :param state_dim: size of the env observation
@@ -275,9 +275,15 @@ class MultiAgentDiscriminator(nn.Module):
         """Sum over agents of log q_phi_i(z_i | s_i)."""
         return th.stack([d.log_prob(s, agent_z) for d, s, agent_z in self._per_agent(states, z)]).sum(dim=0)
 
+    def clamped_log_probs(self, states: th.Tensor, z: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """Sums over agents of each agent's clamped log q_phi_i(z_i | s_i) and clamped log p(z_i)."""
+        log_q, log_p = zip(*(d.clamped_log_probs(s, agent_z) for d, s, agent_z in self._per_agent(states, z)), strict=True)
+        return th.stack(log_q).sum(dim=0), th.stack(log_p).sum(dim=0)
+
     def bonus(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
         """Sum over agents of each agent's diversity bonus (before its coefficient)."""
-        return th.stack([d.bonus(s, agent_z) for d, s, agent_z in self._per_agent(states, z)]).sum(dim=0)
+        log_q, log_p = self.clamped_log_probs(states, z)
+        return log_q - log_p
 
 
 class MARLSBDPolicy(MARLPolicy, SACSBDPolicy):

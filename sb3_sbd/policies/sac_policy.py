@@ -6,15 +6,20 @@ from typing import Any
 
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 
 from sb3_sbd.latent_space import check_conditionable, latent_observation_space
 from sb3_sbd.policies.discriminator import Discriminator
+from sb3_sbd.policies.normalizer import ObservationNormalizer
 
-# Paper, appendix B.2: actor 3 x 64, critics 2 x 128.
-DEFAULT_NET_ARCH = {"pi": [64, 64, 64], "qf": [128, 128]}
+#: SAC-SBD's networks as the reference code builds them (``rl/policies/mlp_actor_critic.py``, ``rl_hid_size`` 64):
+#: an actor of two hidden layers of 64 before its mean and log-std heads, twin critics of two hidden layers of 64.
+DEFAULT_NET_ARCH = {"pi": [64, 64], "qf": [64, 64]}
+#: The paper's (appendix B.2: actor "3-layer MLP with hidden layer size 64", critics 2 x 128); the RL and MARL
+#: baselines' default.
+PAPER_NET_ARCH = {"pi": [64, 64, 64], "qf": [128, 128]}
 
 
 class SACSBDPolicy(SACPolicy):
@@ -26,16 +31,27 @@ class SACSBDPolicy(SACPolicy):
     ``observation_space`` is the environment's own (without z); ``self.observation_space`` is the one the networks
     read, with ``latent_dim`` entries appended.
 
+    With ``normalize_observations`` (the reference's default), every network reads its input normalised by the
+    running statistics of ``obs_normalizer`` (:class:`ObservationNormalizer`, over the observation with z): the
+    actor and the critics (s, z), the discriminator s (its target is the raw z). ``predict`` and ``forward``
+    normalise raw observations; ``actor``, ``critic`` and ``discriminator`` expect normalised ones
+    (:meth:`normalize`). The statistics are buffers of the policy, saved and loaded with its ``state_dict``;
+    SACSBD updates them from finished episodes.
+
     :param observation_space: the environment's observation space (a flat Box)
     :param action_space: action space
     :param lr_schedule: learning rate schedule (the discriminator uses it too)
     :param latent_dim: size of the behavior embedding z
-    :param net_arch: actor and critic layers; default the paper's ``{"pi": [64, 64, 64], "qf": [128, 128]}``
+    :param net_arch: actor and critic layers; default the reference code's ``{"pi": [64, 64], "qf": [64, 64]}``
     :param discriminator_arch: hidden layers of q_phi (the paper: ``[64, 64]``)
+    :param normalize_observations: normalise the inputs of every network with running statistics
+    :param normalizer_kwargs: arguments of :class:`ObservationNormalizer` (``obs_clip`` 200, ``normalized_clip`` 5,
+        ``std_floor`` 1e-2, the reference's)
     :param kwargs: passed on to SB3's ``SACPolicy``
     """
 
     discriminator: Discriminator
+    obs_normalizer: ObservationNormalizer | None
 
     def __init__(
         self,
@@ -46,11 +62,15 @@ class SACSBDPolicy(SACPolicy):
         net_arch: list[int] | dict[str, list[int]] | None = None,
         discriminator_arch: list[int] | None = None,
         activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_observations: bool = True,
+        normalizer_kwargs: dict[str, float] | None = None,
         **kwargs: Any,
     ) -> None:
         self.env_observation_space = check_conditionable(observation_space)
         self.latent_dim = latent_dim
         self.discriminator_arch = list(discriminator_arch) if discriminator_arch is not None else [64, 64]
+        self.normalize_observations = bool(normalize_observations)
+        self.normalizer_kwargs = dict(normalizer_kwargs or {})
         super().__init__(
             latent_observation_space(observation_space, latent_dim),
             action_space,
@@ -66,12 +86,24 @@ class SACSBDPolicy(SACPolicy):
 
     def _build(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)
+        size = self.observation_space.shape[0]  # type: ignore[index]
+        self.obs_normalizer = ObservationNormalizer(size, **self.normalizer_kwargs) if self.normalize_observations else None
         self.discriminator = self.make_discriminator().to(self.device)
-        self.discriminator.optimizer = self.optimizer_class(
-            self.discriminator.parameters(),
-            lr=lr_schedule(1),  # type: ignore[call-arg]
-            **self.optimizer_kwargs,
-        )
+        self.discriminator.optimizer = self._discriminator_optimizer(lr_schedule(1))  # type: ignore[call-arg]
+
+    def _discriminator_optimizer(self, learning_rate: float) -> th.optim.Optimizer:
+        """
+        The discriminator's optimizer: the policy's class and arguments, as the reference steps it with the actor's
+        Adam. Adam acts element by element, so a separate one computes the same update; it is fused (one kernel per
+        step instead of several per tensor) where torch can, which is most of what its update costs.
+        """
+        params = list(self.discriminator.parameters())
+        if self.optimizer_class in (th.optim.Adam, th.optim.AdamW) and not {"fused", "foreach"} & self.optimizer_kwargs.keys():
+            try:
+                return self.optimizer_class(params, lr=learning_rate, fused=True, **self.optimizer_kwargs)  # type: ignore[call-arg]
+            except RuntimeError:  # torch < 2.4 has no fused Adam on the CPU
+                pass
+        return self.optimizer_class(params, lr=learning_rate, **self.optimizer_kwargs)  # type: ignore[call-arg]
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -79,16 +111,43 @@ class SACSBDPolicy(SACPolicy):
             observation_space=self.env_observation_space,
             latent_dim=self.latent_dim,
             discriminator_arch=self.discriminator_arch,
+            normalize_observations=self.normalize_observations,
+            normalizer_kwargs=self.normalizer_kwargs,
         )
         return data
+
+    def normalize(self, observations: th.Tensor) -> th.Tensor:
+        """Observations (with z) as the networks read them: normalised, or unchanged without normalisation."""
+        return observations if self.obs_normalizer is None else self.obs_normalizer(observations)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self.actor(self.normalize(observation), deterministic)  # type: ignore[arg-type]
+
+    def discriminator_inputs(
+        self, observations: th.Tensor, normalized: th.Tensor | None = None
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """
+        What the discriminator reads and what it predicts: the normalised state and the raw z.
+
+        :param observations: raw observations with z appended
+        :param normalized: ``normalize(observations)`` when the caller has it already
+        """
+        if normalized is None:
+            normalized = self.normalize(observations)
+        return normalized[..., : -self.latent_dim], observations[..., -self.latent_dim :]
+
+    def diversity_bonus(self, observations: th.Tensor, coef: float) -> th.Tensor:
+        """
+        ``coef * (clamp(log q_phi(z | s)) - clamp(log p(z)))`` for raw observations that end with z, one per row.
+
+        :param observations: raw observations with z appended, shape (n, obs_dim + latent_dim)
+        :param coef: the diversity coefficient lambda_2
+        """
+        return coef * self.discriminator.bonus(*self.discriminator_inputs(observations))
 
     def set_training_mode(self, mode: bool) -> None:
         super().set_training_mode(mode)
         self.discriminator.train(mode)
-
-    def split(self, observations: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """Split observations with z appended into (states, z)."""
-        return observations[..., : -self.latent_dim], observations[..., -self.latent_dim :]
 
 
 MlpPolicy = SACSBDPolicy
