@@ -3,8 +3,10 @@ Time SACSBD against stock SAC on the same env with the same networks and the ref
 steps after every episode, batch 256, the policy acting from the first step): the time per env step of a whole
 ``learn()`` and the time per gradient step inside it, the median over interleaved runs (SAC, SACSBD, SAC, ...);
 then the frozen inference path of a primitive against ``model.predict``. Prints the figures and their ratios.
+Times are CPU times of this process (``time.process_time``, one torch thread), which other processes on a shared
+machine disturb less than wall-clock times.
 
-    nice -n 10 python benchmarks/bench_sac_sbd.py [--env JacoPick-v0] [--steps 2000] [--repeats 5]
+    nice -n 10 python benchmarks/bench_sac_sbd.py [--env JacoPick-v0] [--steps 1000] [--repeats 15]
 """
 
 from __future__ import annotations
@@ -37,14 +39,14 @@ def time_training(algo: str, env_id: str, steps: int, seed: int, sbd_kwargs: dic
     train = model.train
 
     def timed_train(gradient_steps: int, batch_size: int) -> None:
-        start = time.perf_counter()
+        start = time.process_time()
         train(gradient_steps, batch_size)
-        spent[0] += time.perf_counter() - start
+        spent[0] += time.process_time() - start
 
     model.train = timed_train  # type: ignore[method-assign]
-    start = time.perf_counter()
+    start = time.process_time()
     model.learn(steps)
-    total = time.perf_counter() - start
+    total = time.process_time() - start
     return total / steps, spent[0] / max(model._n_updates, 1)
 
 
@@ -67,8 +69,8 @@ def time_inference(env_id: str, calls: int) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="JacoPick-v0", help="env id (default JacoPick-v0)")
-    parser.add_argument("--steps", type=int, default=2000, help="env steps per timed run")
-    parser.add_argument("--repeats", type=int, default=5, help="interleaved runs of each algorithm")
+    parser.add_argument("--steps", type=int, default=1000, help="env steps per timed run")
+    parser.add_argument("--repeats", type=int, default=15, help="interleaved runs of each algorithm")
     parser.add_argument("--calls", type=int, default=5000, help="inference calls timed")
     parser.add_argument("--discriminator-gradient-steps", type=float, default=1.0, help="SACSBD's fraction of steps")
     parser.add_argument("--no-normalization", action="store_true", help="SACSBD without input normalisation")
@@ -86,7 +88,7 @@ def main() -> None:
             step, update = time_training(algo, args.env, args.steps, repeat, sbd_kwargs)
             per_step[algo].append(step)
             per_update[algo].append(update)
-    print(f"env {args.env}, {args.steps} env steps per run, median of {args.repeats} interleaved runs, torch threads 1")
+    print(f"env {args.env}, {args.steps} env steps per run, median of {args.repeats} interleaved runs, CPU time, 1 thread")
     print(f"networks {DEFAULT_NET_ARCH}, SACSBD {sbd_kwargs}")
     for algo, name in (("sac", "SAC   "), ("sac_sbd", "SACSBD")):
         print(
@@ -96,8 +98,9 @@ def main() -> None:
     ratios = np.array(per_step["sac_sbd"]) / np.array(per_step["sac"])
     print(
         f"ratio SACSBD / SAC per env step = {np.median(per_step['sac_sbd']) / np.median(per_step['sac']):.3f} "
-        f"(goal <= 1.05; pairwise {', '.join(f'{r:.3f}' for r in ratios)}); "
-        f"per gradient step = {np.median(per_update['sac_sbd']) / np.median(per_update['sac']):.3f}"
+        f"(goal <= 1.05; of the fastest runs {min(per_step['sac_sbd']) / min(per_step['sac']):.3f}; median of the "
+        f"pairwise ratios {np.median(ratios):.3f}); per gradient step = "
+        f"{np.median(per_update['sac_sbd']) / np.median(per_update['sac']):.3f}"
     )
     predict, frozen = time_inference(args.env, args.calls)
     print(f"model.predict {predict * 1e6:.1f} us/call, FrozenPrimitive.act {frozen * 1e6:.1f} us/call")

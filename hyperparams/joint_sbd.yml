@@ -11,6 +11,7 @@
 
 default: &defaults
   policy: 'MlpPolicy'
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64, 64], qf=[128, 128]))"  # the paper's, as the other baselines
   latent_dim: 5
   diversity_coef: 0.1
   learning_rate: !!float 3e-4

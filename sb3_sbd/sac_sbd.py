@@ -353,7 +353,7 @@ class SACSBD(SAC):
         """
         assert self.replay_buffer is not None
         self.policy.set_training_mode(True)
-        optimizers = [self.actor.optimizer, self.critic.optimizer, self.discriminator.optimizer]
+        optimizers = [self.actor.optimizer, self.critic.optimizer]  # the actor's holds the discriminator
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
         self._update_learning_rate(optimizers)
@@ -361,7 +361,7 @@ class SACSBD(SAC):
 
         ent_coef_losses, ent_coefs = [], []
         actor_losses, critic_losses = [], []
-        log_qs, bonuses = [], []  # tensors, read once at the end: one sync instead of two per step
+        log_qs, latents = [], []  # of the discriminator's batches, read once at the end
 
         for gradient_step in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
@@ -411,25 +411,23 @@ class SACSBD(SAC):
             actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
             actor_losses.append(actor_loss.item())
 
-            train_discriminator = self._discriminator_due()
-            if train_discriminator:
+            if self._discriminator_due():
                 raw, normalized = (
                     (replay_data.observations, observations)
                     if self.bonus_on == "state"
                     else (replay_data.next_observations, next_observations)
                 )
-                log_q, log_p = self.discriminator.clamped_log_probs(*self.policy.discriminator_inputs(raw, normalized))
-                log_qs.append(log_q.detach().mean())
-                bonuses.append((log_q.detach() - log_p).mean())
-                # The discriminator's parameters are not the actor's: the sum's gradient is each loss's own.
+                states, z = self.policy.discriminator_inputs(raw, normalized)
+                log_q = self.discriminator.clamped_log_prob(states, z)
+                log_qs.append(log_q.detach())
+                latents.append(z)
+                # The reference's update: the discriminator's loss joins the actor's, one backward and one optimizer
+                # step for both (the discriminator's parameters are not the actor's: each gets its own loss's gradient).
                 actor_loss = actor_loss - self.discriminator_loss_weight * log_q.mean()
-                self.discriminator.optimizer.zero_grad()
 
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
             self.actor.optimizer.step()
-            if train_discriminator:
-                self.discriminator.optimizer.step()
 
             if gradient_step % self.target_update_interval == 0:
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
@@ -443,11 +441,13 @@ class SACSBD(SAC):
         if len(ent_coef_losses) > 0:
             self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
         if log_qs:
-            log_likelihood = th.stack(log_qs).mean().item()
+            log_q = th.cat(log_qs)
+            log_likelihood = log_q.mean().item()
             self.logger.record("train/discriminator_loss", -log_likelihood)
             self.logger.record("train/discriminator_log_likelihood", log_likelihood)
             # the bonus of each batch under the discriminator before that batch's update
-            self.logger.record("train/diversity_bonus", self.diversity_coef * th.stack(bonuses).mean().item())
+            bonus = log_q - self.discriminator.clamped_prior_log_prob(th.cat(latents))
+            self.logger.record("train/diversity_bonus", self.diversity_coef * bonus.mean().item())
 
     def _discriminator_due(self) -> bool:
         """Whether this SAC gradient step trains the discriminator too (``discriminator_gradient_steps`` of them)."""
@@ -531,9 +531,5 @@ class SACSBD(SAC):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "discriminator", "latent_observation_space", "_episode_sums"]
 
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        state_dicts, variables = super()._get_torch_save_params()
-        return [*state_dicts, "discriminator.optimizer"], variables
 
-
-__all__ = ["SACSBD", "BonusMode"]
+__all__ = ["SACSBD", "BonusMode", "BonusOn", "check_sbd_arguments"]

@@ -174,8 +174,10 @@ def test_discriminator_update_ratio():
     )
     model.learn(70)
     assert model._n_updates == 20  # episodes 6 and 7 are past learning_starts=50
-    steps = {int(state["step"]) for state in model.discriminator.optimizer.state.values()}
-    assert steps == {4}, "2 discriminator updates in each episode's 10 SAC steps"
+    optimizer_state = model.actor.optimizer.state
+    assert {int(optimizer_state[p]["step"]) for p in model.actor.parameters()} == {20}
+    steps = {int(optimizer_state[p]["step"]) for p in model.discriminator.parameters()}
+    assert steps == {4}, "2 discriminator updates in each episode's 10 SAC steps, in the actor's optimizer"
     for bad in (0, 1.5):
         with pytest.raises(ValueError, match="discriminator_gradient_steps"):
             SACSBD("MlpPolicy", "Pendulum-v1", discriminator_gradient_steps=bad)

@@ -38,7 +38,7 @@ def test_round_trip(tmp_path, bonus_mode):
     assert (loaded.latent_dim, loaded.diversity_coef, loaded.bonus_mode) == (3, 0.05, bonus_mode)
     assert model.policy.obs_normalizer.count.item() > 1, "episodes ended: the normalisation statistics moved"
     assert_state_dicts_equal(model.policy.state_dict(), loaded.policy.state_dict())  # statistics included
-    for name in ("actor", "critic", "discriminator"):
+    for name in ("actor", "critic"):  # the actor's optimizer holds the discriminator's parameters
         original = getattr(model, name).optimizer.state_dict()
         restored = getattr(loaded, name).optimizer.state_dict()
         assert original["state"], f"{name} optimizer has state after training"

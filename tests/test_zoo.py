@@ -61,3 +61,15 @@ def test_train_enjoy_record(tmp_path, env_id):
         record = [sys.executable, "-m", "rl_zoo3.record_video", "--algo", "sac_sbd", "--env", env_id, "-f", "logs", "-n", "30"]
         run(record, tmp_path)
         assert list((tmp_path / "logs").rglob("*.mp4"))
+
+
+@pytest.mark.slow
+def test_resumed_run_refuses_what_the_constructor_refuses(tmp_path):
+    """`rl_zoo3 train -i model.zip -params diversity_coef:-1` fails with SACSBD's own message."""
+    zoo = [sys.executable, "-m", "rl_zoo3.cli", "train", "--algo", "sac_sbd", "--env", "Pendulum-v1", "-f", "logs"]
+    run([*zoo, "-n", "200", "--hyperparams", "gradient_steps:5"], tmp_path)
+    trained = tmp_path / "logs" / "sac_sbd" / "Pendulum-v1_1" / "Pendulum-v1.zip"
+    resume = [*zoo, "-n", "200", "-i", str(trained), "--hyperparams", "gradient_steps:5", "diversity_coef:-1"]
+    result = subprocess.run(resume, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
+    assert result.returncode != 0
+    assert "diversity_coef must be a finite number >= 0, got -1" in result.stderr

@@ -3,6 +3,7 @@
 from sb3_sbd.policies.discriminator import Discriminator
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy, MultiAgentDiscriminator
 from sb3_sbd.policies.meta_policy import HybridBox, HybridDistribution, MetaPolicy
+from sb3_sbd.policies.normalizer import ObservationNormalizer
 from sb3_sbd.policies.sac_policy import MlpPolicy, SACSBDPolicy
 
 __all__ = [
@@ -14,5 +15,6 @@ __all__ = [
     "MetaPolicy",
     "MlpPolicy",
     "MultiAgentDiscriminator",
+    "ObservationNormalizer",
     "SACSBDPolicy",
 ]

@@ -28,8 +28,6 @@ class Discriminator(nn.Module):
     :param activation_fn: activation between hidden layers
     """
 
-    optimizer: th.optim.Optimizer  # set by the policy that owns it
-
     def __init__(
         self,
         state_dim: int,
@@ -60,21 +58,26 @@ class Discriminator(nn.Module):
         return mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
 
     def log_prob(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
-        """log q_phi(z | s), summed over the latent dimensions (unclamped: the training loss uses it)."""
+        """log q_phi(z | s), summed over the latent dimensions (unclamped)."""
         mean, log_std = self(states)
-        return (-0.5 * ((z - mean) / log_std.exp()).pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(dim=-1)
+        scaled = (z - mean) * th.exp(-log_std)
+        # -(log_std + scaled^2 / 2) - log(2 pi) / 2 per dimension, in few operations (this runs every SAC step)
+        return -th.addcmul(log_std, scaled, scaled, value=0.5).sum(dim=-1) - 0.5 * self.latent_dim * math.log(2 * math.pi)
 
-    def clamped_log_probs(self, states: th.Tensor, z: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+    def clamped_log_prob(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
         """
-        log q_phi(z | s) and log p(z), each clamped to [-20, 20] as the reference implementation does: the first is
-        what the discriminator maximises (no gradient where it is clamped), their difference is the bonus.
+        log q_phi(z | s) clamped to [-20, 20] as the reference clamps it: what the discriminator maximises (no
+        gradient where it is clamped) and the first term of the bonus.
         """
-        return clamp_log_prob(self.log_prob(states, z)), clamp_log_prob(prior_log_prob(z))
+        return clamp_log_prob(self.log_prob(states, z))
+
+    def clamped_prior_log_prob(self, z: th.Tensor) -> th.Tensor:
+        """log p(z) clamped to [-20, 20]: the second term of the bonus."""
+        return clamp_log_prob(prior_log_prob(z))
 
     def bonus(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
         """The diversity bonus before its coefficient: clamp(log q_phi(z|s)) - clamp(log p(z)), one per row."""
-        log_q, log_p = self.clamped_log_probs(states, z)
-        return log_q - log_p
+        return self.clamped_log_prob(states, z) - self.clamped_prior_log_prob(z)
 
 
 def clamp_log_prob(log_prob: th.Tensor) -> th.Tensor:

@@ -30,7 +30,7 @@ from stable_baselines3.sac.policies import Actor, SACPolicy
 from torch import nn
 
 from sb3_sbd.envs.agents import AgentLayout, check_layout, get_agents
-from sb3_sbd.policies.discriminator import Discriminator
+from sb3_sbd.policies.discriminator import Discriminator, clamp_log_prob, prior_log_prob
 from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH, SACSBDPolicy
 
 AgentsSpec: TypeAlias = str | Sequence[AgentLayout | Mapping[str, Any]]
@@ -245,8 +245,6 @@ class MultiAgentDiscriminator(nn.Module):
     :param activation_fn: activation function
     """
 
-    optimizer: th.optim.Optimizer
-
     def __init__(
         self,
         agents: Sequence[AgentLayout],
@@ -275,15 +273,20 @@ class MultiAgentDiscriminator(nn.Module):
         """Sum over agents of log q_phi_i(z_i | s_i)."""
         return th.stack([d.log_prob(s, agent_z) for d, s, agent_z in self._per_agent(states, z)]).sum(dim=0)
 
-    def clamped_log_probs(self, states: th.Tensor, z: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """Sums over agents of each agent's clamped log q_phi_i(z_i | s_i) and clamped log p(z_i)."""
-        log_q, log_p = zip(*(d.clamped_log_probs(s, agent_z) for d, s, agent_z in self._per_agent(states, z)), strict=True)
-        return th.stack(log_q).sum(dim=0), th.stack(log_p).sum(dim=0)
+    def clamped_log_prob(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
+        """Sum over agents of each agent's clamped log q_phi_i(z_i | s_i)."""
+        return th.stack([d.clamped_log_prob(s, agent_z) for d, s, agent_z in self._per_agent(states, z)]).sum(dim=0)
+
+    def clamped_prior_log_prob(self, z: th.Tensor) -> th.Tensor:
+        """Sum over agents of each agent's clamped log p(z_i)."""
+        d = self.agent_latent_dim
+        return sum(  # type: ignore[return-value]
+            clamp_log_prob(prior_log_prob(z[..., i * d : (i + 1) * d])) for i in range(len(self.discriminators))
+        )
 
     def bonus(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
         """Sum over agents of each agent's diversity bonus (before its coefficient)."""
-        log_q, log_p = self.clamped_log_probs(states, z)
-        return log_q - log_p
+        return self.clamped_log_prob(states, z) - self.clamped_prior_log_prob(z)
 
 
 class MARLSBDPolicy(MARLPolicy, SACSBDPolicy):

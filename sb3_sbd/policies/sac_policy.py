@@ -17,6 +17,9 @@ from sb3_sbd.policies.normalizer import ObservationNormalizer
 #: SAC-SBD's networks as the reference code builds them (``rl/policies/mlp_actor_critic.py``, ``rl_hid_size`` 64):
 #: an actor of two hidden layers of 64 before its mean and log-std heads, twin critics of two hidden layers of 64.
 DEFAULT_NET_ARCH = {"pi": [64, 64], "qf": [64, 64]}
+#: torch runs a fused Adam on the CPU from 2.4 on.
+_FUSED_ADAM_ON_CPU = tuple(int(part) for part in th.__version__.split(".")[:2]) >= (2, 4)
+
 #: The paper's (appendix B.2: actor "3-layer MLP with hidden layer size 64", critics 2 x 128); the RL and MARL
 #: baselines' default.
 PAPER_NET_ARCH = {"pi": [64, 64, 64], "qf": [128, 128]}
@@ -89,21 +92,14 @@ class SACSBDPolicy(SACPolicy):
         size = self.observation_space.shape[0]  # type: ignore[index]
         self.obs_normalizer = ObservationNormalizer(size, **self.normalizer_kwargs) if self.normalize_observations else None
         self.discriminator = self.make_discriminator().to(self.device)
-        self.discriminator.optimizer = self._discriminator_optimizer(lr_schedule(1))  # type: ignore[call-arg]
-
-    def _discriminator_optimizer(self, learning_rate: float) -> th.optim.Optimizer:
-        """
-        The discriminator's optimizer: the policy's class and arguments, as the reference steps it with the actor's
-        Adam. Adam acts element by element, so a separate one computes the same update; it is fused (one kernel per
-        step instead of several per tensor) where torch can, which is most of what its update costs.
-        """
-        params = list(self.discriminator.parameters())
-        if self.optimizer_class in (th.optim.Adam, th.optim.AdamW) and not {"fused", "foreach"} & self.optimizer_kwargs.keys():
-            try:
-                return self.optimizer_class(params, lr=learning_rate, fused=True, **self.optimizer_kwargs)  # type: ignore[call-arg]
-            except RuntimeError:  # torch < 2.4 has no fused Adam on the CPU
-                pass
-        return self.optimizer_class(params, lr=learning_rate, **self.optimizer_kwargs)  # type: ignore[call-arg]
+        # As the reference's, the discriminator is a part of the actor's optimizer (its loss joins the actor's).
+        group: dict[str, Any] = {"params": list(self.discriminator.parameters())}
+        adam = self.optimizer_class in (th.optim.Adam, th.optim.AdamW)
+        if _FUSED_ADAM_ON_CPU and adam and not {"fused", "foreach"} & self.optimizer_kwargs.keys():
+            # The same update in one kernel (Adam acts element by element): a third of what a loop over the
+            # discriminator's six tensors costs, which SB3's default (no fused or foreach) would run on the CPU.
+            group["fused"] = True
+        self.actor.optimizer.add_param_group(group)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
