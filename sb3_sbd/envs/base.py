@@ -73,10 +73,6 @@ from gymnasium.spaces import Box
 
 from sb3_sbd.envs.agents import AgentLayout, check_layout
 
-_INSTABILITY_WARNINGS = np.array(
-    [mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC], dtype=int
-)
-
 
 class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
     """
@@ -145,6 +141,11 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
             default_camera_config=default_camera_config,
         )
         self._action_shape = (action_dim,)
+        # MuJoCo counts bad qpos / qvel / qacc here (and resets the data on each)
+        self._instability_warnings = tuple(
+            self.data.warning[int(w)]
+            for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+        )
         self.elapsed_steps = 0
         self._last_potentials: dict[str, float] = {}
         self._succeeded = False
@@ -177,10 +178,11 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         action = self.check_action(action)
         if self._unstable:
             return self._unstable_step()
-        warnings = int(self.data.warning.number[_INSTABILITY_WARNINGS].sum())
+        bad_q, bad_v, bad_a = self._instability_warnings
+        warnings = bad_q.number + bad_v.number + bad_a.number
         self._apply_action(action)
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
-        if int(self.data.warning.number[_INSTABILITY_WARNINGS].sum()) > warnings:
+        if bad_q.number + bad_v.number + bad_a.number > warnings:
             # MuJoCo has reset the data to the model's defaults: the episode cannot go on.
             self._unstable = True
             return self._unstable_step()
@@ -190,16 +192,21 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         last = self._last_potentials
         terms = {name: value - last[name] for name, value in potentials.items()}
         self._last_potentials = potentials
-        terms.update(self._step_rewards())
+        if self.step_terms:
+            terms.update(self._step_rewards())
         success = self._is_success()
         terms["reward_success"] = self._success_reward if success else 0.0
         terms["reward_ctrl"] = -self._ctrl_cost_weight * float(action @ action)
+        reward = sum(terms.values())
         self._succeeded = self._succeeded or success
         terminated = success or self._is_failure()
-        info = {**terms, "is_success": self._succeeded, "physics_unstable": False, **self._diagnostics()}
+        info = terms  # the reward terms, then the other entries
+        info["is_success"] = self._succeeded
+        info["physics_unstable"] = False
+        info.update(self._diagnostics())
         if self.render_mode == "human":
             self.render()
-        return self._get_obs(), sum(terms.values()), terminated, False, info
+        return self._get_obs(), reward, terminated, False, info
 
     def check_action(self, action: Any) -> np.ndarray:
         """
@@ -207,13 +214,14 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
 
         :raises ValueError: for a wrong shape, or a NaN or infinite entry (which must never reach the simulator)
         """
-        a = np.asarray(action, dtype=np.float64)
+        a = np.array(action, dtype=np.float64)  # a copy: clipped in place below
         if a.shape != self._action_shape:
             raise ValueError(f"{type(self).__name__}: expected an action of shape {self._action_shape}, got {a.shape}")
-        # One sum catches NaN and inf (inf - inf is NaN too).
-        if not math.isfinite(a.sum()):
+        # One dot product catches NaN and inf; the full check runs only when it is not finite (or overflows).
+        if not math.isfinite(a @ a) and not np.isfinite(a).all():
             raise ValueError(f"{type(self).__name__}: the action contains NaN or infinite values: {a}")
-        return np.minimum(np.maximum(a, -1.0), 1.0)
+        np.minimum(a, 1.0, out=a)
+        return np.maximum(a, -1.0, out=a)
 
     def _unstable_step(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all()):

@@ -113,4 +113,4 @@ class JacoBarMovingEnv(JacoTaskEnv, utils.EzPickle):
         return self._placed
 
     def _diagnostics(self) -> dict[str, Any]:
-        return {**super()._diagnostics(), "picked": self._picked}
+        return {"arm_contact": self.arm_contact(), "picked": self._picked}

@@ -123,7 +123,7 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
     def _start_task(self) -> None:
         block = self._block
         self._start_xy = self._last_xy = (float(block[0]), float(block[1]))
-        self._last_rot = self._block_rot.copy()
+        self._last_rot[:] = self._block_rot
         self._hold_steps = 0
         self._stability = (0.0, 0.0)
         self._reached = False
@@ -143,12 +143,12 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
             self._hold_steps += 1
         # The block's move in this step, measured whether or not it is paid (the reference's order).
         xy = (float(self._block[0]), float(self._block[1]))
-        rot, last = self._block_rot, self._last_rot
         moved = math.dist(xy, self._last_xy)
-        # cos between the block's up axes and between its forward axes before and after the step
-        # (rows of the rotation matrices: the reference's up/forward vectors of a quaternion)
-        turned = float(rot[6:9] @ last[6:9]) + float(rot[3:6] @ last[3:6]) - 2.0
-        self._last_xy, self._last_rot = xy, rot.copy()
+        # cos between the block's up axes plus cos between its forward axes, before and after the step: the
+        # rows 3 and 2 of the rotation matrices (the reference's up/forward vectors of a quaternion)
+        turned = float(self._block_rot[3:9] @ self._last_rot[3:9]) - 2.0
+        self._last_xy = xy
+        self._last_rot[:] = self._block_rot
         gated = self._in_hand and self._in_air
         self._stability = (-self._xy_coef * moved, self._rotation_coef * turned) if gated else (0.0, 0.0)
 
@@ -173,4 +173,4 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
         return math.dist((block[0], block[1]), self._start_xy) > MAX_DRIFT or block[2] < scene.TABLE_TOP_Z
 
     def _diagnostics(self) -> dict[str, Any]:
-        return {**super()._diagnostics(), "grip_distance": self.grip_distance, "hold_steps": self._hold_steps}
+        return {"arm_contact": self.arm_contact(), "grip_distance": self.grip_distance, "hold_steps": self._hold_steps}

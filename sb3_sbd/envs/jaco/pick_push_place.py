@@ -136,4 +136,4 @@ class JacoPickPushPlaceEnv(JacoTaskEnv, utils.EzPickle):
         return on_table and self.contacts("block_in_container") > 0
 
     def _diagnostics(self) -> dict[str, Any]:
-        return {**super()._diagnostics(), **self.stages()}
+        return {"arm_contact": self.arm_contact(), **self.stages()}

@@ -133,7 +133,7 @@ class JacoPlaceEnv(JacoTaskEnv, utils.EzPickle):
 
     def _diagnostics(self) -> dict[str, Any]:
         stage = "place" if self._move_done else "move"
-        return {**super()._diagnostics(), "stage": stage, "goal_distance": self.goal_distance()}
+        return {"arm_contact": self.arm_contact(), "stage": stage, "goal_distance": self.goal_distance()}
 
 
 class JacoPlaceCenterEnv(JacoPlaceEnv):

@@ -116,7 +116,7 @@ class JacoPushEnv(JacoTaskEnv, utils.EzPickle):
 
     def _diagnostics(self) -> dict[str, Any]:
         return {
-            **super()._diagnostics(),
+            "arm_contact": self.arm_contact(),
             "destination_distance": self.destination_distance(),
             "hold_steps": self._hold_steps,
         }

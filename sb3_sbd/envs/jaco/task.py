@@ -105,7 +105,8 @@ class JacoTaskEnv(MultiAgentMujocoEnv):
         self._robot_dof = {arm: int(m.joint(f"{arm}_joint_1").dofadr[0]) for arm in scene.ARMS}
         self._free_qpos = {name: int(m.joint(name).qposadr[0]) for name in objects}
         self._sensor_adr = {name: int(m.sensor_adr[m.sensor(name).id]) for name in ("arm_contact", *(contacts or {}))}
-        self._obs_plan = [self._observation_plan(arm, observed[arm]) for arm in arms]
+        self._arm_contact = self.data.sensordata[self._sensor_adr["arm_contact"] :]  # a view
+        self._obs_parts = [view for arm in arms for view in self._observation_plan(arm, observed[arm])]
         # The observation is concatenated from views; subtracting this puts positions relative to the arm base.
         self._obs_offset = np.zeros(d * len(arms))
         for i, arm in enumerate(arms):
@@ -120,10 +121,12 @@ class JacoTaskEnv(MultiAgentMujocoEnv):
         velocity = 6 * scene.ARMS.index(arm)  # the hand's velocity sensors come first, per arm
         joint = m.joint(observed.joint)
         oq, ov = int(joint.qposadr[0]), int(joint.dofadr[0])
-        position = d.qpos[oq : oq + 3] if observed.geom is None else d.geom_xpos[m.geom(observed.geom).id]
+        # the object's position and quaternion: one view of its free joint, or a geom's centre and the joint's quaternion
+        free = [d.qpos[oq : oq + 7]]
+        pose = free if observed.geom is None else [d.geom_xpos[m.geom(observed.geom).id], d.qpos[oq + 3 : oq + 7]]
         return [
             d.qpos[q : q + 9], d.qvel[v : v + 9], d.xpos[hand], d.xquat[hand], d.sensordata[velocity : velocity + 6],
-            position, d.qpos[oq + 3 : oq + 7], d.qvel[ov : ov + 6],
+            *pose, d.qvel[ov : ov + 6],
         ]  # fmt: skip
 
     # ----------------------------------------------------------------------------------- state helpers
@@ -181,11 +184,18 @@ class JacoTaskEnv(MultiAgentMujocoEnv):
         """Reset the task's counters and record its start measurements (the start state is set)."""
 
     def _get_obs(self) -> np.ndarray:
-        parts = [view for plan in self._obs_plan for view in plan]
-        return np.clip(np.concatenate(parts) - self._obs_offset, -scene.VELOCITY_CLIP, scene.VELOCITY_CLIP)
+        obs = np.concatenate(self._obs_parts)
+        obs -= self._obs_offset
+        # only velocities can reach the clip; positions, angles and quaternions stay far inside it
+        np.minimum(obs, scene.VELOCITY_CLIP, out=obs)
+        return np.maximum(obs, -scene.VELOCITY_CLIP, out=obs)
 
     def _diagnostics(self) -> dict[str, Any]:
-        return {"arm_contact": bool(self.data.sensordata[self._sensor_adr["arm_contact"]] > 0)}
+        return {"arm_contact": self.arm_contact()}
+
+    def arm_contact(self) -> bool:
+        """Whether the two robots touch each other now."""
+        return bool(self._arm_contact[0] > 0)
 
 
 def grip_position(env: JacoTaskEnv, arm: str) -> np.ndarray:
