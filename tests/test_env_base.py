@@ -180,3 +180,19 @@ def test_agents_that_do_not_fit_are_refused():
 
     with pytest.raises(ValueError, match="observation indices fall outside"):
         Misfit()
+
+
+def test_success_that_does_not_end_the_episode_is_reported_on_and_paid_once():
+    class LingeringSliders(Sliders):
+        success_ends_episode = False
+
+    env = LingeringSliders()
+    env.reset(seed=0)
+    infos = []
+    for _ in range(60):
+        _, _, terminated, _, info = env.step(np.ones(2))
+        assert not terminated
+        infos.append(info)
+    first = next(i for i, info in enumerate(infos) if info["is_success"])
+    assert all(info["is_success"] for info in infos[first:])
+    assert [info["reward_success"] for info in infos[first:]] == [10.0] + [0.0] * (len(infos) - first - 1)

@@ -32,6 +32,7 @@ A task implements (see each method's docstring):
 ==========================  ===============================================================================
 ``potential_terms``         class attribute: names of the potential terms :meth:`_potentials` returns
 ``step_terms``              class attribute: names of the per-step terms :meth:`_step_rewards` returns
+``success_ends_episode``    class attribute (default True): False keeps the episode going after success
 ``_reset_task()``           sample the start state (``set_state``) and reset the task's own counters
 ``_update_task()``          after each physics step, before any reward: advance counters and latches
 ``_potentials()``           the potential terms of the current state; a pure function (no side effects)
@@ -96,6 +97,9 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
     potential_terms: tuple[str, ...] = ()
     #: names of the per-step reward terms
     step_terms: tuple[str, ...] = ()
+    #: whether success ends the episode; where it does not (a primitive whose success is only a diagnostic),
+    #: ``info["is_success"]`` stays True from the first step of success on and the bonus is still paid once
+    success_ends_episode = True
 
     def __init__(
         self,
@@ -195,11 +199,11 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         if self.step_terms:
             terms.update(self._step_rewards())
         success = self._is_success()
-        terms["reward_success"] = self._success_reward if success else 0.0
+        terms["reward_success"] = self._success_reward if success and not self._succeeded else 0.0
         terms["reward_ctrl"] = -self._ctrl_cost_weight * float(action @ action)
         reward = sum(terms.values())
         self._succeeded = self._succeeded or success
-        terminated = success or self._is_failure()
+        terminated = (success and self.success_ends_episode) or self._is_failure()
         info = terms  # the reward terms, then the other entries
         info["is_success"] = self._succeeded
         info["physics_unstable"] = False
