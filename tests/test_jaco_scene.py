@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -135,3 +137,18 @@ def test_zero_torque_arm_sags_onto_the_block():
         distances = [env.step(np.zeros(9))[4]["grip_distance"] for _ in range(60)]
         closest.append(min(distances))
     assert np.mean(closest) < 0.06 and min(closest) < 0.045, closest
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [("JacoPick-v0", {"arm": "left"}), ("JacoPlaceCenter-v0", {"arm": "left"}), ("JacoPlaceTowardsArm-v0", {}),
+     ("JacoPush-v0", {"arm": "right"}), ("JacoPickPushPlace-v0", {}), ("JacoBarMoving-v0", {"frame_skip": 4})],
+)  # fmt: skip
+def test_every_jaco_env_pickles_with_its_arguments_and_reset_info_has_the_step_keys(env_id, kwargs):
+    env = gym.make(env_id, **kwargs).unwrapped
+    clone = pickle.loads(pickle.dumps(env))
+    assert type(clone) is type(env) and clone.frame_skip == env.frame_skip and clone.agents[0].name == env.agents[0].name
+    obs, reset_info = clone.reset(seed=3)
+    np.testing.assert_array_equal(obs, env.reset(seed=3)[0])
+    _, _, _, _, step_info = clone.step(np.zeros(clone.action_space.shape))
+    assert set(reset_info) == set(step_info) and "arm_contact" in step_info
