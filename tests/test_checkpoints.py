@@ -40,9 +40,8 @@ def snapshot(model: SACSBD) -> dict:
     buffer = model.replay_buffer
     return {
         "policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
-        "optimizers": {
-            name: copy.deepcopy(getattr(model, name).optimizer.state_dict()) for name in ("actor", "critic", "discriminator")
-        },
+        # the actor's optimizer holds the discriminator's parameters too (its loss joins the actor's, as the reference's)
+        "optimizers": {name: copy.deepcopy(getattr(model, name).optimizer.state_dict()) for name in ("actor", "critic")},
         "ent_coef_optimizer": copy.deepcopy(model.ent_coef_optimizer.state_dict()),
         "log_ent_coef": model.log_ent_coef.detach().clone(),
         "buffer": {name: getattr(buffer, name)[: buffer.pos].copy() for name in BUFFER_FIELDS},
@@ -119,7 +118,9 @@ def test_resume_restores_everything_and_trains_on(trained):
     for key in ("policy", "optimizers", "ent_coef_optimizer", "log_ent_coef", "buffer", "pos", "z_rng"):
         assert_nested_equal(restored[key], expected[key], key)
     assert any(key.startswith("discriminator.") for key in restored["policy"])
-    assert restored["optimizers"]["discriminator"]["state"], "the discriminator's Adam moments came back"
+    discriminator_ids = restored["optimizers"]["actor"]["param_groups"][-1]["params"]
+    actor_state = restored["optimizers"]["actor"]["state"]
+    assert all(i in actor_state for i in discriminator_ids), "the discriminator's Adam moments came back"
 
     model.learn(100, reset_num_timesteps=False)
     assert (model.num_timesteps, model._total_timesteps) == (400, 400)
@@ -263,7 +264,7 @@ def test_zoo_ctrl_c_then_resume(tmp_path, monkeypatch, capsys):
     zoo(conf, "-n", "400", "-i", str(checkpoint), "--save-replay-buffer")  # resumed with nothing left to train
     third = runs / "Pendulum-v1_3" / "Pendulum-v1.zip"
     assert training_progress(third) == (400, 400)
-    for entry in ("policy.pth", "actor.optimizer.pth", "critic.optimizer.pth", "discriminator.optimizer.pth"):
+    for entry in ("policy.pth", "actor.optimizer.pth", "critic.optimizer.pth"):
         assert_nested_equal(zip_entry(third, entry), zip_entry(checkpoint, entry), entry)
 
     zoo(conf, "-n", "600", "-i", str(runs / "Pendulum-v1_1" / "Pendulum-v1.zip"))  # not a checkpoint
@@ -333,7 +334,7 @@ def test_sigkill_then_resume_loses_at_most_one_interval(tmp_path):
     finish(start_zoo(tmp_path, conf, "-i", str(checkpoint), "-n", "1000", "--save-replay-buffer"))
     restored = runs / "Pendulum-v1_2"
     assert training_progress(restored / "Pendulum-v1.zip") == (1000, 1000)
-    for entry in ("policy.pth", "actor.optimizer.pth", "critic.optimizer.pth", "discriminator.optimizer.pth"):
+    for entry in ("policy.pth", "actor.optimizer.pth", "critic.optimizer.pth"):
         assert_nested_equal(zip_entry(restored / "Pendulum-v1.zip", entry), zip_entry(checkpoint, entry), entry)
     resumed = SACSBD("MlpPolicy", "Pendulum-v1", buffer_size=10000)
     resumed.load_replay_buffer(restored / "replay_buffer.pkl")
