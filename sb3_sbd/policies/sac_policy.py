@@ -143,7 +143,8 @@ class SACSBDPolicy(SACPolicy):
 
     def set_training_mode(self, mode: bool) -> None:
         super().set_training_mode(mode)
-        self.discriminator.train(mode)
+        if self.discriminator.training != mode:  # predict() calls this at every env step
+            self.discriminator.train(mode)
 
 
 MlpPolicy = SACSBDPolicy
