@@ -100,7 +100,7 @@ def read_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> ZooR
         if model_file:
             found = sorted(path.name for path in run_dir.glob("*.zip"))
             raise FileNotFoundError(f"{model} is missing; the run's checkpoints: {found}")
-        raise FileNotFoundError(f"{model} is missing: the run has not finished (its checkpoints are rl_model_*.zip)")
+        raise FileNotFoundError(f"{model} is missing: the run has not finished (its checkpoints are checkpoint_*_steps.zip)")
     reached, target = training_progress(model)
     return ZooRun(args["env"], args, config, model, reached, target)
 

@@ -4,7 +4,7 @@ print, per model, the mean over episodes of the closest grip-object distance (re
 object, the final grip-object distance, the final object-goal distance where the task has a goal, and the success
 rate. The object is the block (pick, place) or the container (push).
 
-    python tools/primitive_stages.py runs/primitives/pick-right/sac_sbd/JacoPick-v0_1/rl_model_*_steps.zip --episodes 10
+    python tools/primitive_stages.py runs/primitives/pick-right/sac_sbd/JacoPick-v0_1/checkpoint_*_steps.zip --episodes 10
 """
 
 from __future__ import annotations
@@ -58,7 +58,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes per model")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (and of its z)")
     args = parser.parse_args()
-    facts = run_facts(args.models[0].parent)
+    # env id and kwargs from the run folder; naming a model file lets a run that is still training be probed
+    facts = run_facts(args.models[0].parent, args.models[0].name)
     env = gym.make(facts["env_id"], **facts["env_kwargs"])
     print(f"{facts['env_id']} {facts['env_kwargs'] or ''}")
     print("| model | closest reach (m) | max lift (m) | final reach (m) | final goal xy (m) | success |")
