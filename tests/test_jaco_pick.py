@@ -14,8 +14,8 @@ import sb3_sbd  # noqa: F401  (registers the env ids)
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.envs.jaco import scene
 
-PICK_TERMS = ("reward_reach", "reward_pick", "reward_orientation", "reward_hold", "reward_stability_xy",
-              "reward_stability_rotation", "reward_success", "reward_ctrl")  # fmt: skip
+PICK_TERMS = ("reward_reach", "reward_pick", "reward_orientation", "reward_hold", "reward_in_hand", "reward_gripper",
+              "reward_stability_xy", "reward_stability_rotation", "reward_success", "reward_ctrl")  # fmt: skip
 
 
 def grip_from_bodies(core, arm: str = "right") -> np.ndarray:
@@ -215,3 +215,21 @@ def test_model_timestep_and_frame_skip_give_100_hz():
     env = gym.make("JacoPick-v0")
     assert env.unwrapped.dt == pytest.approx(0.01) and env.unwrapped.model.opt.timestep == 0.002
     assert isinstance(env.unwrapped.model, mujoco.MjModel)
+
+
+def test_in_hand_and_gripper_knobs_are_off_by_default_and_hand_computed_when_on():
+    env, core, _ = frozen_pick(0.035)
+    _, _, _, _, info = env.step(np.zeros(9))
+    assert info["reward_in_hand"] == 0.0 and info["reward_gripper"] == 0.0  # the reference ships both at 0
+    env = gym.make("JacoPick-v0", in_hand_coef=7.0, gripper_coef=3.0)
+    env.reset(seed=0)
+    core = env.unwrapped
+    block = core.data.body("block").xpos.copy()
+    rays = [core.data.body(f"right_finger_{k}").xpos - block for k in (1, 2, 3)]
+    units = [ray / np.linalg.norm(ray) for ray in rays]
+    spread = np.mean([units[i] @ units[(i + 1) % 3] for i in range(3)])
+    terms = core._potentials()
+    assert terms["reward_gripper"] == pytest.approx(-3.0 * spread)
+    assert terms["reward_in_hand"] == (7.0 if core.grip_distance < 0.06 else 0.0)
+    core.grip_distance, core._in_hand = 0.01, True  # in the hand: the potential is the coefficient
+    assert core._potentials()["reward_in_hand"] == 7.0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
 from gymnasium import utils
 
 from sb3_sbd.envs.jaco import scene
@@ -59,7 +60,11 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
     - ``reward_pick``: ``500 min(lift, 0.2)`` while the block is in the hand (``d < 0.06``) and in the air
       (``lift >= 0.02``), else 0;
     - ``reward_orientation``: ``300 cos`` of the angle between the hand-to-grip-centre vector and -z;
-    - ``reward_hold``: ``10 x`` the number of held steps (in the hand, ``lift > 0.12``; cumulative).
+    - ``reward_hold``: ``10 x`` the number of held steps (in the hand, ``lift > 0.12``; cumulative);
+    - ``reward_in_hand``: ``in_hand_coef`` while the block is in the hand, else 0 (the reference's
+      ``in_hand_reward``, shipped at 0);
+    - ``reward_gripper``: ``-gripper_coef x`` the mean cosine of the angles at the block between the three pairs
+      of finger bodies (the reference's ``gripper_reward``, shipped at 0): higher when the fingers surround it.
 
     Per-step terms, only while the block is in the hand and in the air: ``reward_stability_xy``
     (``-1000 x`` the block's xy move in the step) and ``reward_stability_rotation`` (``1000 (cos_up +
@@ -76,26 +81,42 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
     now. Failure (terminates): the block's xy more than 0.2 m from its start, or the block below 0.8 m.
     Truncation: 100 steps (the registration's ``max_episode_steps``).
 
-    ``info`` also holds ``grip_distance``, ``hold_steps`` and ``arm_contact``.
+    ``info`` also holds ``grip_distance``, ``lift``, ``hold_steps`` and ``arm_contact``.
 
     :param arm: the driven arm, ``"right"`` or ``"left"``
     :param stability_xy_coef: weight of ``reward_stability_xy`` (the reference: 1000)
     :param stability_rotation_coef: weight of ``reward_stability_rotation`` (the reference: 1000)
+    :param in_hand_coef: weight of ``reward_in_hand`` (the reference: 0)
+    :param gripper_coef: weight of ``reward_gripper`` (the reference: 0)
     :param kwargs: ``frame_skip`` and the rendering arguments of :class:`~sb3_sbd.envs.jaco.task.JacoTaskEnv`
     """
 
-    potential_terms = ("reward_reach", "reward_pick", "reward_orientation", "reward_hold")
+    potential_terms = ("reward_reach", "reward_pick", "reward_orientation", "reward_hold", "reward_in_hand", "reward_gripper")
     step_terms = ("reward_stability_xy", "reward_stability_rotation")
 
     def __init__(
-        self, arm: str = "right", stability_xy_coef: float = 1000.0, stability_rotation_coef: float = 1000.0, **kwargs: Any
+        self,
+        arm: str = "right",
+        stability_xy_coef: float = 1000.0,
+        stability_rotation_coef: float = 1000.0,
+        in_hand_coef: float = 0.0,
+        gripper_coef: float = 0.0,
+        **kwargs: Any,
     ) -> None:
         utils.EzPickle.__init__(
-            self, arm=arm, stability_xy_coef=stability_xy_coef, stability_rotation_coef=stability_rotation_coef, **kwargs
+            self,
+            arm=arm,
+            stability_xy_coef=stability_xy_coef,
+            stability_rotation_coef=stability_rotation_coef,
+            in_hand_coef=in_hand_coef,
+            gripper_coef=gripper_coef,
+            **kwargs,
         )
         self.arm = check_arm(arm)
         self._xy_coef = stability_xy_coef
         self._rotation_coef = stability_rotation_coef
+        self._in_hand_coef = in_hand_coef
+        self._gripper_coef = gripper_coef
         super().__init__(
             arms=[arm],
             objects={"block": (*scene.OBJECT_XY[arm], scene.OBJECT_Z)},
@@ -112,6 +133,7 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
         self._hand = d.xpos[m.body(f"{arm}_hand").id]
         self._block = d.xpos[m.body("block").id]
         self._block_rot = d.xmat[m.body("block").id]
+        self._fingers = [d.xpos[m.body(f"{arm}_finger_{k}").id] for k in (1, 2, 3)]
         self._start_xy = (0.0, 0.0)
         self._last_xy = (0.0, 0.0)
         self._last_rot = self._block_rot.copy()
@@ -160,7 +182,15 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
             "reward_pick": 500.0 * min(self._lift, PICK_CAP) if self._in_hand and self._in_air else 0.0,
             "reward_orientation": 300.0 * down,
             "reward_hold": 10.0 * self._hold_steps,
+            "reward_in_hand": self._in_hand_coef if self._in_hand else 0.0,
+            "reward_gripper": -self._gripper_coef * self._finger_spread() if self._gripper_coef else 0.0,
         }
+
+    def _finger_spread(self) -> float:
+        """Mean cosine of the angles at the block between finger pairs (1, 2), (2, 3), (3, 1)."""
+        rays = [finger - self._block for finger in self._fingers]
+        units = [ray / max(float(np.linalg.norm(ray)), 1e-9) for ray in rays]
+        return float(np.mean([np.clip(units[i] @ units[(i + 1) % 3], -1.0, 1.0) for i in range(3)]))
 
     def _step_rewards(self) -> dict[str, float]:
         return {"reward_stability_xy": self._stability[0], "reward_stability_rotation": self._stability[1]}
@@ -173,4 +203,9 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
         return math.dist((block[0], block[1]), self._start_xy) > MAX_DRIFT or block[2] < scene.TABLE_TOP_Z
 
     def _diagnostics(self) -> dict[str, Any]:
-        return {"arm_contact": self.arm_contact(), "grip_distance": self.grip_distance, "hold_steps": self._hold_steps}
+        return {
+            "arm_contact": self.arm_contact(),
+            "grip_distance": self.grip_distance,
+            "lift": self._lift,
+            "hold_steps": self._hold_steps,
+        }
