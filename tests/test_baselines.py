@@ -17,6 +17,7 @@ from stable_baselines3 import PPO, SAC
 from toy_envs import TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, methods, shipped
+from sb3_sbd.envs import get_meta_obs_indices
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
@@ -272,7 +273,7 @@ def check_run(method: str, task: str, run: pathlib.Path) -> None:
     cls = {"sac": SAC, "joint_sbd": JointSBD, "ppo": PPO}[METHODS[method].algo]
     model = cls.load(run / f"{task}.zip")
     if method.startswith("modular"):
-        assert model.observation_space.shape == gym.make(task).observation_space.shape
+        assert model.observation_space.shape == get_meta_obs_indices(gym.make(task)).shape  # AntPush: 94 of 100
         env_id, wrapper, meta = load_meta_run(run)  # what the examples that replay a run use
         env = wrapper(gym.make(env_id))
         obs, _ = env.reset(seed=0)

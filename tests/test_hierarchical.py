@@ -158,6 +158,60 @@ def test_z_reaches_the_primitive() -> None:
     np.testing.assert_allclose(recorder.actions[-1], 0.0, atol=1e-7)  # Modular: z = 0, the prior's mean
 
 
+def test_meta_policy_sees_its_slice_and_primitives_the_full_observation() -> None:
+    recorder = Recorder(TwoPointReach())
+    primitives = {"a": [reach_primitive()], "b": [reach_primitive()]}
+    env = HierarchicalSkillEnv(recorder, primitives, behavior=False, meta_obs_indices=[4, 5, 6, 7])
+    assert env.observation_space.shape == (4,)
+    obs, _ = env.reset(seed=3)
+    full = recorder.unwrapped._obs()
+    np.testing.assert_array_equal(obs, full[4:8])  # the goals only
+    next_obs, *_ = env.step(np.array([0, 0]))
+    pos_b, pos_a, goal_a, goal_b = full[0:2], full[2:4], full[4:6], full[6:8]
+    expected = np.tanh(5.0 * np.concatenate([goal_b - pos_b, goal_a - pos_a]))  # from the positions it did not see
+    np.testing.assert_allclose(recorder.actions[-1], expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(next_obs, recorder.unwrapped._obs()[4:8])
+    assert HierarchicalSkillEnv(TwoPointReach(), primitives, behavior=False).observation_space.shape == (8,)
+
+
+def test_ant_push_meta_policy_does_not_see_the_goal() -> None:
+    ant = linear_primitive(obs_dim=47, act_dim=8)
+    recorder = Recorder(gym.make("AntPush-v0"))
+    env = FlatHybridAction(HierarchicalSkillEnv(recorder, {"ant0": [ant], "ant1": [ant]}, skill_interval=5))
+    assert env.observation_space.shape == (94,)
+    obs, _ = env.reset(seed=0)
+    full = recorder.unwrapped._get_obs()
+    np.testing.assert_array_equal(obs, full[:94])
+    obs, *_ = env.step(env.action_space.sample())
+    assert obs.shape == (94,) and len(recorder.actions) == 5
+
+
+@pytest.mark.parametrize("indices", [[], [0, 0], [8], [-1], [0.5]])
+def test_bad_meta_obs_indices_are_refused(indices) -> None:
+    with pytest.raises(ValueError, match="meta_obs_indices"):
+        HierarchicalSkillEnv(TwoPointReach(), {"a": [reach_primitive()], "b": [reach_primitive()]}, meta_obs_indices=indices)
+
+
+def test_zero_z_gives_the_primitives_zero_and_reports_the_chosen_z() -> None:
+    recorder = Recorder(TwoPointReach())
+    w_z = np.array([[1.0, 0.0], [0.0, -1.0]])
+    primitives = {"a": [linear_primitive(w_z=w_z)], "b": [linear_primitive(w_z=w_z)]}
+    env = HierarchicalSkillEnv(recorder, primitives, zero_z=True)
+    env.reset(seed=0)
+    z = np.array([[0.2, 0.4], [-0.6, 9.0]], dtype=np.float32)
+    *_, info = env.step({"skill": np.zeros(2, dtype=np.int64), "z": z})
+    np.testing.assert_allclose(recorder.actions[-1], 0.0, atol=1e-7)
+    np.testing.assert_allclose(info["z"], [[0.2, 0.4], [-0.6, 3.0]])  # chosen (and clipped), not what was given
+    env.set_zero_z(False)
+    env.step({"skill": np.zeros(2, dtype=np.int64), "z": z})
+    np.testing.assert_allclose(recorder.actions[-1], np.tanh([-0.6, -3.0, 0.2, -0.4]), rtol=1e-5)
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    vec = DummyVecEnv([lambda: FlatHybridAction(HierarchicalSkillEnv(TwoPointReach(), primitives))])
+    vec.env_method("set_zero_z", True)  # through the outer wrapper, as an evaluation sets it
+    assert vec.get_attr("zero_z") == [True]
+
+
 def test_sbd_trained_primitive_from_a_zip(sbd_primitive_path: str) -> None:
     recorder = Recorder(TwoPointReach())
     env = HierarchicalSkillEnv(recorder, {"a": [sbd_primitive_path], "b": [sbd_primitive_path]})

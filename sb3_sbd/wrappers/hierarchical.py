@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_sbd.envs.agents import get_agents
+from sb3_sbd.envs.agents import get_agents, get_meta_obs_indices
 from sb3_sbd.policies.meta_policy import HybridBox
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 
@@ -37,10 +37,14 @@ class HierarchicalSkillEnv(gym.Wrapper):
       (Modular-SBD); ``MultiDiscrete([m_1, ..., m_N])`` with ``behavior=False`` (Modular: the primitives get
       z = 0, the prior's mean). Agents are ordered as in the env's layout. For PPO, wrap the Dict version with
       :class:`FlatHybridAction`; the MultiDiscrete version goes to PPO as it is.
-    - Observation: the env's full observation.
+    - Observation: what the meta policy sees, ``obs[meta_obs_indices]``: by default the env's
+      ``meta_obs_indices`` where it defines them (``AntPush-v0``: its first 94 entries, the ants' and the box's
+      features without the goal's, as the reference's meta policy), else the full observation. The primitives still
+      act on their own agents' sub-vectors of the full observation.
     - Reward: the sum of env rewards over the interval. An episode that ends inside an interval ends the meta step.
     - ``info``: the env's info of the last step (``is_success`` and the reward terms), plus ``skills`` (the chosen
-      index per agent), ``skill_names`` and ``env_steps`` (env steps this meta step took).
+      index per agent), ``skill_names``, ``z`` (with ``behavior=True``: the behavior embedding the meta policy chose for each
+      agent, clipped to the bound, shape ``(n_agents, latent_dim)``) and ``env_steps`` (env steps this meta step took).
 
     Primitives are given per agent name, as saved SACSBD zips, ``.npz`` files of ``FrozenPrimitive.save``,
     SACSBD models or ``FrozenPrimitive`` objects; a skill's index is its position in the agent's list. They run in
@@ -58,6 +62,11 @@ class HierarchicalSkillEnv(gym.Wrapper):
         (a right-arm primitive on the left arm). By default a primitive whose metadata names an agent of this env
         (``metadata["agent"]``, written by ``sb3_sbd.ship`` and kept in the manifest) is refused on the others; a
         primitive of an agent the env does not have (``"ant"`` in a two-ant env) is accepted for any agent.
+    :param meta_obs_indices: the observation entries the meta policy sees (default:
+        ``sb3_sbd.envs.get_meta_obs_indices(env)``)
+    :param zero_z: give every primitive z = 0 whatever the meta policy chose (the action space is unchanged): the
+        stage analysis's test of whether a Modular-SBD meta policy uses z (also settable later with
+        :meth:`set_zero_z`, e.g. ``vec_env.env_method("set_zero_z", True)``)
     """
 
     def __init__(
@@ -68,6 +77,8 @@ class HierarchicalSkillEnv(gym.Wrapper):
         behavior: bool = True,
         latent_bound: float = 3.0,
         allow_other_agents: bool = False,
+        meta_obs_indices: Sequence[int] | np.ndarray | None = None,
+        zero_z: bool = False,
     ) -> None:
         super().__init__(env)
         if not isinstance(skill_interval, (int, np.integer)) or skill_interval < 1:
@@ -111,8 +122,30 @@ class HierarchicalSkillEnv(gym.Wrapper):
             self.latent_dim = 0
             self.action_space = skill_space
         self.latent_bound = float(latent_bound)
+        self.zero_z = bool(zero_z)
+        self.meta_obs_indices = self._meta_indices(env, meta_obs_indices)
+        full = env.observation_space
+        self.observation_space = spaces.Box(
+            full.low[self.meta_obs_indices],
+            full.high[self.meta_obs_indices],
+            dtype=full.dtype,  # type: ignore[arg-type]
+        )
         self._action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
         self._obs: np.ndarray | None = None
+
+    @staticmethod
+    def _meta_indices(env: gym.Env, indices: Sequence[int] | np.ndarray | None) -> np.ndarray:
+        size = int(env.observation_space.shape[0])  # type: ignore[index]
+        chosen = get_meta_obs_indices(env) if indices is None else np.asarray(indices)
+        if chosen.ndim != 1 or len(chosen) == 0 or chosen.dtype.kind not in "iu":
+            raise ValueError(f"meta_obs_indices must be a non-empty list of integers, got {chosen!r}")
+        if chosen.min() < 0 or chosen.max() >= size or len(np.unique(chosen)) != len(chosen):
+            raise ValueError(f"meta_obs_indices must be distinct indices in [0, {size}), got {chosen.tolist()}")
+        return chosen.astype(np.int64)
+
+    def set_zero_z(self, zero_z: bool) -> None:
+        """Give the primitives z = 0 from now on (True) or the meta policy's z (False); see ``zero_z``."""
+        self.zero_z = bool(zero_z)
 
     def _check_primitives(self) -> None:
         reference = self.skills[0][0].latent_dim
@@ -158,14 +191,14 @@ class HierarchicalSkillEnv(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         self._obs = obs
-        return obs, info
+        return obs[self.meta_obs_indices], info
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         if self._obs is None:
             raise RuntimeError("Call reset() before step()")
         skills, latents = self._parse(action)
         primitives = [agent_skills[skill] for agent_skills, skill in zip(self.skills, skills, strict=True)]
-        if latents is None:
+        if latents is None or self.zero_z:
             zs = [np.zeros(primitive.latent_dim, dtype=np.float32) for primitive in primitives]
         else:
             zs = list(latents)
@@ -191,8 +224,10 @@ class HierarchicalSkillEnv(gym.Wrapper):
         info = dict(info)
         info["skills"] = np.array(skills)
         info["skill_names"] = tuple(names[skill] for names, skill in zip(self.skill_names, skills, strict=True))
+        if latents is not None:
+            info["z"] = latents  # what the meta policy chose, also under zero_z
         info["env_steps"] = env_steps
-        return obs, total, terminated, truncated, info
+        return obs[self.meta_obs_indices], total, terminated, truncated, info
 
 
 def _skill_indices(skill: Any, n_agents: int) -> list[int]:
