@@ -27,10 +27,12 @@ import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import load_results
+from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_sbd  # noqa: F401  (registers the environments)
 from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
+from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
 from sb3_sbd.methods import missing_primitives_message as missing_primitives_message_for
 from sb3_sbd.policies.meta_policy import MetaPolicy
@@ -42,7 +44,10 @@ from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 # Modular-SBD, hyperparams/ppo_modular.yml for Modular), so that this script and
 # `rl_zoo3 train --algo ppo --env <task> -conf hyperparams/ppo.yml -n <timesteps>` train the same thing.
 METHOD = {False: "modular-sbd", True: "modular"}
-PPO_SETTINGS = ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "vf_coef")
+PPO_SETTINGS = (
+    "learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "vf_coef", "ent_coef",
+    "max_grad_norm",
+)  # fmt: skip
 
 
 def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
@@ -57,7 +62,20 @@ def ppo_settings(env_id: str, modular: bool) -> dict[str, Any]:
         entry = hyperparams(METHOD[modular], env_id)
     else:
         entry = yaml.safe_load(get_method(METHOD[modular]).config_path.read_text())["default"]
-    return {key: entry[key] for key in (*PPO_SETTINGS, "ent_coef") if key in entry}
+    return {key: entry[key] for key in PPO_SETTINGS if key in entry}
+
+
+def normalize_settings(env_id: str, modular: bool) -> dict[str, Any] | None:
+    """The ``VecNormalize`` arguments of the task's yml entry (its ``normalize``), None without normalisation."""
+    entry = (
+        hyperparams(METHOD[modular], env_id)
+        if env_id in TASKS
+        else yaml.safe_load(get_method(METHOD[modular]).config_path.read_text())["default"]
+    )
+    normalize = entry.get("normalize")
+    if not normalize:
+        return None
+    return {"gamma": entry.get("gamma", 0.99), **(normalize if isinstance(normalize, dict) else {})}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -98,7 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--log-dir",
         type=pathlib.Path,
         default=None,
-        help="where the Monitor logs, the model (meta_policy.zip), the success curve and the video go "
+        help="where the Monitor logs, the model (meta_policy.zip; its actor and normalisation alone: meta_policy.npz), "
+        "the success curve and the video go "
         "(default: logs/compose/<env>_<method>_seed<seed>)",
     )
     parser.add_argument("--video", action="store_true", help="write an mp4 of one deterministic composed episode")
@@ -136,7 +155,7 @@ def wrap(env: gym.Env, primitives: dict[str, list[str]], skill_interval: int, be
     return FlatHybridAction(hierarchical) if behavior else hierarchical
 
 
-def record_video(model: PPO, args: argparse.Namespace, wrapper: functools.partial, path: pathlib.Path) -> int:
+def record_video(model: FrozenMetaPolicy, args: argparse.Namespace, wrapper: functools.partial, path: pathlib.Path) -> int:
     """Film one deterministic episode at every env step (not only at meta steps); returns the number of frames."""
     import imageio
 
@@ -171,6 +190,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     env = make_vec_env(
         args.env, args.n_envs, args.seed, monitor_dir=str(log_dir), wrapper_class=wrapper, monitor_kwargs=monitor_kwargs
     )
+    normalize = normalize_settings(args.env, args.modular)
+    if normalize is not None:  # the meta input normalised by running statistics, as the reference's meta policy
+        env = VecNormalize(env, **normalize)
     settings = ppo_settings(args.env, args.modular)
     settings.update({key: value for key in ("n_steps", "batch_size") if (value := getattr(args, key)) is not None})
     model = PPO(MetaPolicy, env, seed=args.seed, verbose=args.verbose, device="cpu", **settings)
@@ -178,10 +200,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{method} on {args.env}: skills {skills}, T_low = {skill_interval}, {args.timesteps:,} meta steps")
     model.learn(args.timesteps, callback=ProgressLog(prefix="  training: "))
     model.save(log_dir / "meta_policy.zip")
+    # weights and normalisation statistics only: what evaluation and the video run, and what a release ships
+    meta = freeze_meta_policy(model, metadata={"env": args.env, "method": method, "seed": args.seed})
+    meta.save(log_dir / "meta_policy.npz")
 
     print(f"evaluating {args.eval_episodes} deterministic episodes ...")
     eval_env = make_vec_env(args.env, 1, args.seed + 1000, wrapper_class=wrapper)
-    result = evaluate_success(model, eval_env, n_eval_episodes=args.eval_episodes)
+    result = evaluate_success(meta, eval_env, n_eval_episodes=args.eval_episodes)
     print(f"success rate: {result} (mean return {result.returns.mean():.2f})")
 
     charged = {method: primitive_training_steps(path for paths in primitives.values() for path in paths)}
@@ -194,9 +219,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         evaluations={method: result},
         title=args.env,
     )
-    made = [log_dir / "meta_policy.zip", log_dir / "success_curve.png"]
+    made = [log_dir / "meta_policy.zip", log_dir / "meta_policy.npz", log_dir / "success_curve.png"]
     if args.video:
-        n_frames = record_video(model, args, wrapper, log_dir / "episode.mp4")
+        n_frames = record_video(meta, args, wrapper, log_dir / "episode.mp4")
         made.append(log_dir / "episode.mp4")
         print(f"filmed one deterministic episode ({n_frames} frames)")
     print("made: " + ", ".join(str(path) for path in made) + f" (and the Monitor log of {episodes} training episodes)")

@@ -12,15 +12,24 @@
 
 default: &defaults
   policy: sb3_sbd.policies.meta_policy.MetaPolicy
+  # The reference's schedule (rl/config.py, rl/trainer.py): a rollout of 1000 env steps, then 50 minibatches of 256
+  # drawn with replacement. In SB3 terms (docs/composition.md, "The PPO schedule"): n_steps = 1000 / T_low meta
+  # steps, minibatches of 250 (1000 / 4), 13 epochs: 52 minibatches, 13,000 samples against the reference's 12,800.
+  n_steps: 1000
+  batch_size: 250
+  n_epochs: 13
   learning_rate: !!float 3e-4
-  n_steps: 2048
-  batch_size: 64
-  n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
   vf_coef: 0.5
-  ent_coef: 0.0
+  ent_coef: !!float 1e-4
+  max_grad_norm: 100  # the reference's value; its meta agent clips no gradient (SB3's default: 0.5)
+  # the meta input normalised by running statistics, clipped to +-5 after normalisation (the reference's clip_range)
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    clip_obs: 5.0
   monitor_kwargs: dict(info_keywords=('is_success',))
 
 JacoPickPushPlace-v0:
@@ -55,6 +64,11 @@ JacoBarMoving-v0:
 
 AntPush-v0:
   <<: *defaults
+  # 1000 env steps = 200 meta steps at T_low = 5; 50 minibatches of 256 drawn from 200 transitions are 50 passes
+  # over nearly the whole rollout: here 50 epochs of one minibatch of all 200
+  n_steps: 200
+  batch_size: 200
+  n_epochs: 50
   n_timesteps: !!float 2e5  # 2e5 meta steps = 1M env steps at T_low = 5 (the reference's budget)
   env_wrapper:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:

@@ -6,6 +6,7 @@ choose_gl_backend()  # before the envs import mujoco, which reads MUJOCO_GL once
 
 from sb3_sbd.envs import register_envs
 from sb3_sbd.evaluation import evaluate_success
+from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy, save_meta_policy
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.policies import MetaPolicy
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
@@ -20,6 +21,7 @@ __version__ = "0.1.0"
 __all__ = [
     "SACSBD",
     "FlatHybridAction",
+    "FrozenMetaPolicy",
     "FrozenPrimitive",
     "HierarchicalSkillEnv",
     "JointSBD",
@@ -27,7 +29,9 @@ __all__ = [
     "__version__",
     "as_primitive",
     "evaluate_success",
+    "load_meta_policy",
     "load_primitive",
     "register_envs",
+    "save_meta_policy",
     "shipped_primitives",
 ]

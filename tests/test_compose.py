@@ -17,6 +17,7 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from toy_envs import PointReach
 
+import sb3_sbd
 from sb3_sbd.evaluation import success_curve
 from sb3_sbd.methods import PRIMITIVES
 from sb3_sbd.policies.meta_policy import HybridBox, MetaPolicy
@@ -89,7 +90,13 @@ def test_small_run_on_a_toy_task(tmp_path, toy_primitives, capsys, modular) -> N
     out = capsys.readouterr().out
     assert "success rate:" in out and "(3 episodes)" in out
     assert "  training: 256/256 steps, " in out, "progress while it trains"
-    assert f"made: {tmp_path / 'meta_policy.zip'}, {tmp_path / 'success_curve.png'}, {tmp_path / 'episode.mp4'}" in out
+    made = ", ".join(
+        str(tmp_path / name) for name in ("meta_policy.zip", "meta_policy.npz", "success_curve.png", "episode.mp4")
+    )
+    assert f"made: {made}" in out
+    meta = sb3_sbd.load_meta_policy(tmp_path / "meta_policy.npz")
+    assert meta.obs_mean is not None and meta.clip_obs == 5.0  # the yml's normalisation of the meta input
+    assert meta.metadata["method"] == ("Modular" if modular else "Modular-SBD")
     model = PPO.load(tmp_path / "meta_policy.zip", device="cpu")
     assert isinstance(model.policy, MetaPolicy)
     assert model.action_space.shape == ((2,) if modular else (2 + 2 * 5,))
@@ -126,11 +133,16 @@ def test_zoo_config_matches_the_paper_and_the_example() -> None:
             params = config[env_id]
             assert get_class_by_name(params["policy"]) is MetaPolicy
             assert params["learning_rate"] == 3e-4 and params["clip_range"] == 0.2 and params["gae_lambda"] == 0.95
-            assert params["gamma"] == 0.99 and params["vf_coef"] == 0.5
+            assert params["gamma"] == 0.99 and params["vf_coef"] == 0.5 and params["ent_coef"] == 1e-4
+            assert params["normalize"] == {"norm_obs": True, "norm_reward": False, "clip_obs": 5.0}
             assert eval(params["monitor_kwargs"]) == {"info_keywords": ("is_success",)}
             hierarchical = params["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"]
             assert compose.task_defaults(env_id, modular) == (hierarchical["primitives"], hierarchical["skill_interval"])
             assert hierarchical["skill_interval"] == (5 if env_id.startswith("Ant") else 1)  # the paper's T_low
+            # the reference's schedule: a rollout of 1000 env steps, about 50 minibatches of about 256 per update
+            assert params["n_steps"] * hierarchical["skill_interval"] == 1000
+            minibatches = params["n_epochs"] * -(-params["n_steps"] // params["batch_size"])
+            assert 48 <= minibatches <= 52 and 200 <= params["batch_size"] <= 256
             assert hierarchical.get("behavior", True) is not modular
             assert (len(params["env_wrapper"]) == 1) is modular  # FlatHybridAction for Modular-SBD only
             assert callable(get_wrapper_class(params))
