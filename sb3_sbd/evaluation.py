@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import pathlib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -20,7 +20,7 @@ import numpy as np
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import load_results
 from stable_baselines3.common.type_aliases import PolicyPredictor
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 
@@ -68,7 +68,11 @@ class SuccessRate:
 
 
 def evaluate_success(
-    model: PolicyPredictor, env: VecEnv | gym.Env, n_eval_episodes: int = 100, deterministic: bool = True
+    model: PolicyPredictor,
+    env: VecEnv | gym.Env,
+    n_eval_episodes: int = 100,
+    deterministic: bool = True,
+    on_step: Callable[[int, dict[str, Any], bool, bool], None] | None = None,
 ) -> SuccessRate:
     """
     Run ``n_eval_episodes`` episodes with SB3's ``evaluate_policy`` and collect ``info["is_success"]`` at their ends.
@@ -78,6 +82,8 @@ def evaluate_success(
         episode's last step
     :param n_eval_episodes: number of episodes (the paper: 100)
     :param deterministic: deterministic actions (the paper: argmax skill and mean z)
+    :param on_step: called at every step of every env as ``on_step(env_index, info, done, counted)``: ``done``
+        when an episode ended there, ``counted`` when it is one of the episodes this evaluation counts
     :raises KeyError: when an episode ends without ``is_success`` in its info
     """
     successes: list[bool] = []
@@ -89,11 +95,81 @@ def evaluate_success(
             if "is_success" not in info:
                 raise KeyError("The evaluation env does not report `is_success` in the info of an episode's last step")
             successes.append(bool(info["is_success"]))
+        if on_step is not None:
+            on_step(locals_["i"], info, bool(locals_["done"]), bool(counted))
 
     returns, lengths = evaluate_policy(
         model, env, n_eval_episodes=n_eval_episodes, deterministic=deterministic, return_episode_rewards=True, callback=collect
     )
     return SuccessRate(np.asarray(successes, dtype=bool), np.asarray(returns, dtype=float), np.asarray(lengths))
+
+
+@dataclass(frozen=True)
+class BehaviorUsage:
+    """
+    Whether a Modular-SBD meta policy uses the behavior embeddings z it chooses (the stage analysis of Lee, Yang,
+    Lim, ICLR 2020): how much its z moves within an episode, and what its success becomes when every primitive
+    gets z = 0 instead (the same start states).
+
+    :param within_episode_std: per agent, the standard deviation of the chosen z over an episode's meta steps,
+        averaged over z's entries, then over the episodes
+    :param mean_abs: per agent, the mean absolute value of the chosen z's entries over all meta steps
+    :param success: the evaluation with the chosen z
+    :param success_zero_z: the evaluation with z forced to 0
+    """
+
+    within_episode_std: np.ndarray
+    mean_abs: np.ndarray
+    success: SuccessRate
+    success_zero_z: SuccessRate
+
+    def __str__(self) -> str:
+        spread = ", ".join(f"{s:.3f}" for s in self.within_episode_std)
+        return (
+            f"z spread within an episode per agent: {spread}; success {self.success.mean:.3f}, "
+            f"with z = 0: {self.success_zero_z.mean:.3f} ({self.success.n_episodes} episodes each)"
+        )
+
+
+def behavior_usage(
+    model: PolicyPredictor, env: VecEnv | gym.Env, n_eval_episodes: int = 100, seed: int | None = 0
+) -> BehaviorUsage:
+    """
+    Evaluate a Modular-SBD meta policy twice, deterministically: as it is, recording the z it chooses (the ``z`` of
+    :class:`~sb3_sbd.wrappers.HierarchicalSkillEnv`'s info), then with z forced to 0 (its ``set_zero_z``).
+
+    :param model: the meta policy (PPO, or :func:`sb3_sbd.load_meta_policy`'s)
+    :param env: the hierarchical env (``behavior=True``), or a VecEnv of them
+    :param n_eval_episodes: episodes of each evaluation
+    :param seed: seed of the env before each evaluation, so that both see the same start states (None: not seeded)
+    :raises ValueError: when the env does not report the chosen z (a Modular env, ``behavior=False``)
+    """
+    vec_env = env if isinstance(env, VecEnv) else DummyVecEnv([lambda: env])  # type: ignore[list-item, return-value]
+    current: dict[int, list[np.ndarray]] = {}
+    episodes: list[np.ndarray] = []
+
+    def record(index: int, info: dict[str, Any], done: bool, counted: bool) -> None:
+        if "z" not in info:
+            raise ValueError("The env reports no chosen z in its info: evaluate a HierarchicalSkillEnv with behavior=True")
+        current.setdefault(index, []).append(np.asarray(info["z"], dtype=float))
+        if done:
+            episode = np.stack(current.pop(index))
+            if counted:
+                episodes.append(episode)
+
+    if seed is not None:
+        vec_env.seed(seed)
+    success = evaluate_success(model, vec_env, n_eval_episodes, on_step=record)
+    vec_env.env_method("set_zero_z", True)
+    try:
+        if seed is not None:
+            vec_env.seed(seed)
+        success_zero_z = evaluate_success(model, vec_env, n_eval_episodes)
+    finally:
+        vec_env.env_method("set_zero_z", False)
+    spread = np.mean([z.std(axis=0).mean(axis=-1) for z in episodes], axis=0)
+    mean_abs = np.abs(np.concatenate(episodes)).mean(axis=(0, 2))
+    return BehaviorUsage(spread, mean_abs, success, success_zero_z)
 
 
 @dataclass(frozen=True)

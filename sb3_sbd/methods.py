@@ -26,12 +26,12 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.shipped import shipped_primitives
 from sb3_sbd.zoo import hyperparams_dir, read_run, register_algos
 
 if TYPE_CHECKING:
     import gymnasium as gym
-    from stable_baselines3 import PPO
 
 #: The paper's composite tasks, in the order of its Table 1.
 TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
@@ -226,15 +226,23 @@ def train_argv(
     return [*argv, "-n", str(steps)] if n_timesteps else argv
 
 
-def load_meta_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> tuple[str, Callable[[gym.Env], gym.Env], PPO]:
+def load_meta_run(
+    run_dir: str | pathlib.Path, model_file: str | None = None
+) -> tuple[str, Callable[[gym.Env], gym.Env], FrozenMetaPolicy]:
     """
-    The env id, the env wrapper (from the run's own RL Zoo config) and the trained PPO meta policy of a finished
-    run of a modular method, e.g. ``logs/modular-sbd/ppo/JacoPickPushPlace-v0_1``.
+    The env id, the env wrapper (from the run's own RL Zoo config) and the deterministic meta policy of a finished
+    run of a modular method, e.g. ``logs/modular-sbd/ppo/JacoPickPushPlace-v0_1``, with the observation
+    normalisation of its ``<env>/vecnormalize.pkl`` (the statistics at the end of training, also for a checkpoint
+    named by ``model_file``): its ``predict`` takes the raw observations of ``wrapper(gym.make(env_id))``. Both
+    files are unpickled (``PPO.load``, the VecNormalize object): for runs you trust (docs/safety.md);
+    ``save_meta_policy`` turns the result into a weights-only file (``.save``).
 
     :param run_dir: the run folder
     :param model_file: a model file of the run other than its final ``<env>.zip`` (e.g. ``best_model.zip``)
     :raises ValueError: when the final model did not reach its training target (an interrupted run)
     """
+    import pickle
+
     from rl_zoo3.utils import get_wrapper_class
     from stable_baselines3 import PPO
 
@@ -244,7 +252,14 @@ def load_meta_run(run_dir: str | pathlib.Path, model_file: str | None = None) ->
     wrapper = get_wrapper_class(run.config)
     if wrapper is None:
         raise ValueError(f"{run_dir} is not a run of a modular method: its config has no env_wrapper")
-    return run.env_id, wrapper, PPO.load(run.model, device="cpu")
+    model = PPO.load(run.model, device="cpu")
+    stats_file = pathlib.Path(run_dir) / run.env_id / "vecnormalize.pkl"
+    vec_normalize = None
+    if stats_file.is_file():
+        with stats_file.open("rb") as f:
+            vec_normalize = pickle.load(f)  # a VecNormalize without its envs, as VecNormalize.load reads it
+    metadata = {"env": run.env_id, "source": str(run.model)}
+    return run.env_id, wrapper, freeze_meta_policy(model, vec_normalize, metadata)
 
 
 def build_parser() -> argparse.ArgumentParser:

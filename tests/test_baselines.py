@@ -275,6 +275,7 @@ def check_run(method: str, task: str, run: pathlib.Path) -> None:
     if method.startswith("modular"):
         assert model.observation_space.shape == get_meta_obs_indices(gym.make(task)).shape  # AntPush: 94 of 100
         env_id, wrapper, meta = load_meta_run(run)  # what the examples that replay a run use
+        assert meta.obs_mean is not None  # the run's VecNormalize statistics
         env = wrapper(gym.make(env_id))
         obs, _ = env.reset(seed=0)
         assert env_id == task and env.action_space.contains(meta.predict(obs, deterministic=True)[0])

@@ -10,9 +10,12 @@ import pytest
 from gymnasium import spaces
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
+from test_hierarchical import reach_primitive
+from toy_envs import TwoPointReach
 
 from sb3_sbd.evaluation import (
     SuccessRate,
+    behavior_usage,
     bernoulli_std,
     evaluate_success,
     format_table,
@@ -22,6 +25,7 @@ from sb3_sbd.evaluation import (
     summarize_seeds,
 )
 from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
 
 class EveryFourth(gym.Env):
@@ -157,3 +161,55 @@ def test_plot_says_when_runs_are_shorter_than_the_window_and_marks_the_evaluatio
     assert axes.get_ylabel() == "training success rate\n(moving average of up to 100 episodes; the shortest run has 8)"
     (point,) = [c for c in axes.containers if "deterministic evaluation, 0.25 (4 episodes)" in c.get_label()]
     assert point.lines[0].get_xdata()[0] == 24 and point.lines[0].get_ydata()[0] == 0.25  # at the curve's end
+
+
+class SteerByZ:
+    """A meta policy for TwoPointReach whose z points each agent at its goal (skill 0 always)."""
+
+    def __init__(self, constant: bool = False) -> None:
+        self.constant = constant
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation).reshape(-1, 8)
+        z_a, z_b = 5.0 * (obs[:, 4:6] - obs[:, 2:4]), 5.0 * (obs[:, 6:8] - obs[:, 0:2])
+        z = np.concatenate([z_a, z_b], axis=1)
+        if self.constant:
+            z = np.full_like(z, 0.5)
+        return np.concatenate([np.zeros((len(obs), 2)), np.clip(z, -3, 3)], axis=1).astype(np.float32), None
+
+
+def steered_env() -> gym.Env:
+    identity = FrozenPrimitive(
+        [(np.concatenate([np.zeros((2, 4)), np.eye(2)], axis=1), np.zeros(2))],
+        spaces.Box(-2, 2, (4,), dtype=np.float32),
+        spaces.Box(-1, 1, (2,), dtype=np.float32),
+        2,
+    )  # acts tanh(z): only z moves the point
+    return FlatHybridAction(HierarchicalSkillEnv(TwoPointReach(max_steps=40), {"a": [identity], "b": [identity]}))
+
+
+def test_behavior_usage_tells_a_policy_that_steers_with_z_from_one_that_does_not() -> None:
+    usage = behavior_usage(SteerByZ(), steered_env(), n_eval_episodes=10, seed=0)
+    assert usage.success.mean >= 0.9 and usage.success_zero_z.mean <= 0.1  # z = 0 leaves the points where they start
+    assert usage.within_episode_std.shape == (2,) and np.all(usage.within_episode_std > 0.1)
+    constant = behavior_usage(SteerByZ(constant=True), steered_env(), n_eval_episodes=4, seed=0)
+    np.testing.assert_allclose(constant.within_episode_std, 0.0, atol=1e-12)
+    np.testing.assert_allclose(constant.mean_abs, 0.5)
+    assert "with z = 0" in str(usage)
+    # the same start states in both evaluations: with primitives that ignore z, both score exactly the same
+    reach = FlatHybridAction(HierarchicalSkillEnv(TwoPointReach(), {"a": [reach_primitive()], "b": [reach_primitive()]}))
+    same = behavior_usage(SteerByZ(), reach, n_eval_episodes=6, seed=3)
+    np.testing.assert_array_equal(same.success.returns, same.success_zero_z.returns)
+    assert len(set(same.success.returns.tolist())) == 6  # six different starts
+    assert reach.get_wrapper_attr("zero_z") is False  # put back
+
+
+def test_behavior_usage_needs_the_chosen_z() -> None:
+    env = HierarchicalSkillEnv(TwoPointReach(), {"a": [reach_primitive()], "b": [reach_primitive()]}, behavior=False)
+
+    class FirstSkills:
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            return np.zeros((len(observation), 2), dtype=np.int64), None
+
+    with pytest.raises(ValueError, match="no chosen z"):
+        behavior_usage(FirstSkills(), env, n_eval_episodes=1)

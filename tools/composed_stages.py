@@ -4,6 +4,8 @@ train modular-sbd|modular <task>`) deterministically and print, over the episode
 and what the arms did. Pick-Push-Place: block lifted 5 cm, container pushed within 4 cm of its destination, block
 over the container (xy within 4 cm) at the end, success; Bar-Moving: bar lifted 7 cm, moved within 4 cm of the
 target in xy, success. Both: episodes with arm-arm contact, the share of steps each agent spent in each skill.
+With --z-usage (Modular-SBD): whether the meta policy uses z, i.e. the spread of its chosen z within an episode and
+its success with z forced to 0 on the same start states (sb3_sbd.evaluation.behavior_usage).
 
     python tools/composed_stages.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 --episodes 20
 """
@@ -16,15 +18,16 @@ import pathlib
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3 import PPO
+from stable_baselines3.common.type_aliases import PolicyPredictor
 
 import sb3_sbd  # noqa: F401  (registers the envs)
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.episodes import predictor_policy, run_episode
+from sb3_sbd.evaluation import behavior_usage
 from sb3_sbd.methods import load_meta_run
 
 
-def episode_facts(model: PPO, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
+def episode_facts(model: PolicyPredictor, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
     core = env.unwrapped
     ppp = hasattr(core, "destination")
     obj_id = core.model.body("block" if ppp else "bar").id
@@ -52,6 +55,7 @@ def main() -> None:
     parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=7000)
+    parser.add_argument("--z-usage", action="store_true", help="also evaluate with z = 0 (Modular-SBD runs)")
     args = parser.parse_args()
     env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
     env = wrapper(gym.make(env_id))
@@ -69,6 +73,8 @@ def main() -> None:
     for agent, names in enumerate(hierarchical):
         shares = ", ".join(f"{name} {np.mean(steps[:, agent] == k):.2f}" for k, name in enumerate(names))
         print(f"agent {agent}: {shares}")
+    if args.z_usage:
+        print(behavior_usage(model, env, n_eval_episodes=args.episodes, seed=args.seed))
 
 
 if __name__ == "__main__":
