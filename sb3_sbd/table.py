@@ -8,10 +8,10 @@ the runner schedules at the end of training)::
 
     python -m sb3_sbd.table logs/
 
-writes the Markdown table (plus the seeds and episodes behind every cell) next to the runs (``logs/results.md``, or
-the file ``--out`` names) and one learning-curve PNG per task beside it (``logs/results_<task>.png``: training
-success rate against env steps, the modular methods shifted right by their primitives' training steps, as the
-paper's Figure 5).
+writes the Markdown table, then one row per task and method with its seeds, the spread across seeds and the paper's
+figure, next to the runs (``logs/results.md``, or the file ``--out`` names), and one learning-curve PNG per task
+beside it (``logs/results_<task>.png``: training success rate against env steps, the modular methods shifted right
+by their primitives' training steps, as the paper's Figure 5; ``--no-charge-primitives`` draws them unshifted).
 """
 
 from __future__ import annotations
@@ -29,6 +29,13 @@ from sb3_sbd.evaluation import SeedSummary, SuccessRate, format_table, plot_succ
 from sb3_sbd.methods import METHODS, TASKS, primitive_paths
 from sb3_sbd.safe_yaml import load_yaml
 from sb3_sbd.save_util import training_progress
+
+#: The paper's Table 1 (success rate, Bernoulli std of the pooled episodes), by the runner's method names.
+PAPER_TABLE_1: dict[str, dict[str, tuple[float, float]]] = {
+    **{method: dict.fromkeys(TASKS, (0.0, 0.0)) for method in ("rl", "marl", "rl-sbd", "marl-sbd")},
+    "modular": {"JacoPickPushPlace-v0": (0.324, 0.468), "JacoBarMoving-v0": (0.917, 0.276), "AntPush-v0": (0.003, 0.058)},
+    "modular-sbd": {"JacoPickPushPlace-v0": (0.902, 0.298), "JacoBarMoving-v0": (0.950, 0.218), "AntPush-v0": (0.323, 0.468)},
+}
 
 _RUN = re.compile(r"^(?P<task>.+)_(?P<id>\d+)(_[0-9a-f-]{36})?$")
 
@@ -117,42 +124,62 @@ def charged_steps(run: pathlib.Path, task: str) -> int:
 
 
 def results_table(runs: Runs) -> str:
-    """Table 1 as Markdown, then the seeds, episodes and across-seed spread behind every cell."""
+    """
+    Table 1 as Markdown (pooled episodes), then one row per task and method: seeds, episodes, the pooled success
+    rate with its Bernoulli std, the mean and std of the seeds' success rates, and the paper's figure.
+    """
     summaries = {
-        METHODS[m].label: {task: SeedSummary(tuple(r for _, r in cell)) for task, cell in row.items()}
-        for m, row in runs.results.items()
+        m: {task: SeedSummary(tuple(r for _, r in cell)) for task, cell in row.items()} for m, row in runs.results.items()
     }
-    tasks = [task for task in TASKS if any(task in row for row in summaries.values())]
     lines = [
         "Success rate of the final policies: mean +- std of the pooled deterministic evaluation episodes of all seeds "
         "(std: sqrt(p (1 - p)), as the paper's Table 1).",
         "",
-        format_table(summaries),
+        format_table({METHODS[m].label: row for m, row in summaries.items()}),
         "",
-        "Seeds and episodes per cell; mean +- std of the seeds' success rates:",
+        "Per task and method: the pooled episodes (Bernoulli std), the spread across seeds (mean +- population std of "
+        "the seeds' success rates) and the paper's Table 1:",
         "",
-        "| method | " + " | ".join(tasks) + " |",
-        "| --- |" + " --- |" * len(tasks),
+        "| task | method | seeds | episodes | pooled | across seeds | paper |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for label, row in summaries.items():
-        cells = [
-            f"seeds {len(s.per_seed)}, episodes {s.pooled.n_episodes}: {s.mean:.3f} +- {s.std:.3f}"
-            if (s := row.get(t))
-            else ""
-            for t in tasks
-        ]
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    for task in TASKS:
+        for method, row in summaries.items():
+            if (s := row.get(task)) is None:
+                continue
+            paper = PAPER_TABLE_1.get(method, {}).get(task)
+            cells = [
+                task,
+                METHODS[method].label,
+                str(len(s.per_seed)),
+                str(s.pooled.n_episodes),
+                f"{s.pooled.mean:.3f} +- {s.pooled.std:.3f}",
+                f"{s.mean:.3f} +- {s.std:.3f}",
+                "" if paper is None else f"{paper[0]:.3f} +- {paper[1]:.3f}",
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def plot_curves(runs: Runs, out_dir: pathlib.Path, stem: str, window: int = 100) -> list[pathlib.Path]:
-    """One learning-curve PNG per task with runs; the modular methods are charged their primitives' steps."""
+def plot_curves(
+    runs: Runs, out_dir: pathlib.Path, stem: str, window: int = 100, charge_primitives: bool = True
+) -> list[pathlib.Path]:
+    """
+    One learning-curve PNG per task with runs.
+
+    :param charge_primitives: shift the modular methods right by their primitives' training steps (the paper's
+        Figure 5); False: every method from step 0
+    """
     written = []
     for task in TASKS:
         per_method = {METHODS[m].label: [run for run, _ in row[task]] for m, row in runs.results.items() if task in row}
         if not per_method:
             continue
-        charged = {METHODS[m].label: charged_steps(row[task][0][0], task) for m, row in runs.results.items() if task in row}
+        charged = {
+            METHODS[m].label: charged_steps(row[task][0][0], task) if charge_primitives else 0
+            for m, row in runs.results.items()
+            if task in row
+        }
         path = out_dir / f"{stem}_{task}.png"
         plot_success_curves(per_method, path, primitive_steps=charged, window=window, title=task)
         written.append(path)
@@ -164,6 +191,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("log_folder", help="root of the runs (the -f of python -m sb3_sbd.methods train)")
     parser.add_argument("--out", default=None, help="the Markdown file to write (default: <log_folder>/results.md)")
     parser.add_argument("--window", type=int, default=100, help="episodes of the learning curves' moving average")
+    parser.add_argument(
+        "--charge-primitives",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="start the modular methods' curves at their primitives' training steps, as the paper's Figure 5",
+    )
     args = parser.parse_args(argv)
     try:
         runs = collect_runs(args.log_folder)
@@ -177,7 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     out = pathlib.Path(args.out) if args.out else pathlib.Path(args.log_folder) / "results.md"
     out.parent.mkdir(parents=True, exist_ok=True)
-    pngs = plot_curves(runs, out.parent, out.stem, args.window)
+    pngs = plot_curves(runs, out.parent, out.stem, args.window, args.charge_primitives)
     text = "\n".join(
         [
             f"# Results: {args.log_folder}",

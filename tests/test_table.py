@@ -78,8 +78,12 @@ def test_table_rows(logs: pathlib.Path, tmp_path: pathlib.Path, capsys) -> None:
     assert "| RL | 0.375 +- 0.484 |  |" in text
     assert "| MARL |  | 0.000 +- 0.000 |" in text
     assert "| Modular-SBD | 0.900 +- 0.300 |  |" in text
-    assert "| RL | seeds 2, episodes 8: 0.375 +- 0.125 |  |" in text  # seeds: 0.25 and 0.5
+    # seeds 0.25 and 0.5: pooled 3 of 8, across seeds 0.375 +- 0.125; the paper's figure beside them
+    assert "| JacoPickPushPlace-v0 | RL | 2 | 8 | 0.375 +- 0.484 | 0.375 +- 0.125 | 0.000 +- 0.000 |" in text
+    assert "| JacoPickPushPlace-v0 | Modular-SBD | 1 | 10 | 0.900 +- 0.300 | 0.900 +- 0.000 | 0.902 +- 0.298 |" in text
+    assert "| AntPush-v0 | MARL | 1 | 5 | 0.000 +- 0.000 | 0.000 +- 0.000 | 0.000 +- 0.000 |" in text
     assert text.index("| RL |") < text.index("| MARL |") < text.index("| Modular-SBD |"), "Table 1's order"
+    assert text.index("| JacoPickPushPlace-v0 | Modular-SBD |") < text.index("| AntPush-v0 | MARL |"), "by task"
     for task in ("JacoPickPushPlace-v0", "AntPush-v0"):
         assert (out.parent / f"results_{task}.png").stat().st_size > 0
         assert f"![learning curves](results_{task}.png)" in text
@@ -106,6 +110,19 @@ def test_modular_runs_are_charged_their_primitives_once(logs: pathlib.Path) -> N
     assert table.charged_steps(logs / "marl" / "sac" / "AntPush-v0_1", "AntPush-v0") == 0
 
 
+@pytest.mark.parametrize("charge", [True, False])
+def test_curves_charge_primitive_steps_as_an_option(logs: pathlib.Path, tmp_path: pathlib.Path, monkeypatch, charge) -> None:
+    drawn: dict[str, dict[str, int]] = {}
+
+    def plot(runs, path, primitive_steps=None, **kwargs):
+        drawn[pathlib.Path(path).name] = dict(primitive_steps or {})
+
+    monkeypatch.setattr(table, "plot_success_curves", plot)
+    flag = "--charge-primitives" if charge else "--no-charge-primitives"
+    assert table.main([str(logs), "--out", str(tmp_path / "r.md"), "--window", "2", flag]) == 0
+    assert drawn["r_JacoPickPushPlace-v0.png"] == {"RL": 0, "Modular-SBD": 800 if charge else 0}
+
+
 def test_no_runs(tmp_path: pathlib.Path) -> None:
     assert table.main([str(tmp_path / "missing")]) == 2
     assert table.main([str(tmp_path), "--out", str(tmp_path / "r.md")]) == 1
@@ -117,7 +134,7 @@ def test_table_of_tiny_real_runs(tmp_path: pathlib.Path, monkeypatch) -> None:
     assert methods.main([*train, "--verbose", "0", "--hyperparams", "learning_starts:150", "gradient_steps:2"]) == 0
     assert table.main(["logs", "--out", "results.md", "--window", "5"]) == 0
     text = (tmp_path / "results.md").read_text()
-    assert "| RL | seeds 2, episodes 4: " in text and (tmp_path / "results_AntPush-v0.png").is_file()
+    assert "| AntPush-v0 | RL | 2 | 4 | " in text and (tmp_path / "results_AntPush-v0.png").is_file()
 
 
 def test_default_output_is_next_to_the_runs(logs: pathlib.Path, tmp_path: pathlib.Path, monkeypatch) -> None:
