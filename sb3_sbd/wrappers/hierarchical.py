@@ -124,6 +124,8 @@ class HierarchicalSkillEnv(gym.Wrapper):
         self.latent_bound = float(latent_bound)
         self.zero_z = bool(zero_z)
         self.meta_obs_indices = self._meta_indices(env, meta_obs_indices)
+        # the whole observation in order (every env but AntPush): hand it on without a copy at every step
+        self._sees_all = np.array_equal(self.meta_obs_indices, np.arange(env.observation_space.shape[0]))  # type: ignore[index]
         full = env.observation_space
         self.observation_space = spaces.Box(
             full.low[self.meta_obs_indices],
@@ -142,6 +144,9 @@ class HierarchicalSkillEnv(gym.Wrapper):
         if chosen.min() < 0 or chosen.max() >= size or len(np.unique(chosen)) != len(chosen):
             raise ValueError(f"meta_obs_indices must be distinct indices in [0, {size}), got {chosen.tolist()}")
         return chosen.astype(np.int64)
+
+    def _meta_obs(self, obs: np.ndarray) -> np.ndarray:
+        return obs if self._sees_all else obs[self.meta_obs_indices]
 
     def set_zero_z(self, zero_z: bool) -> None:
         """Give the primitives z = 0 from now on (True) or the meta policy's z (False); see ``zero_z``."""
@@ -191,7 +196,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         self._obs = obs
-        return obs[self.meta_obs_indices], info
+        return self._meta_obs(obs), info
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         if self._obs is None:
@@ -227,7 +232,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
         if latents is not None:
             info["z"] = latents  # what the meta policy chose, also under zero_z
         info["env_steps"] = env_steps
-        return obs[self.meta_obs_indices], total, terminated, truncated, info
+        return self._meta_obs(obs), total, terminated, truncated, info
 
 
 def _skill_indices(skill: Any, n_agents: int) -> list[int]:
