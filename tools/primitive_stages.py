@@ -2,7 +2,8 @@
 Which stage of a Jaco primitive fails: run a saved SACSBD model (or checkpoints of one run) deterministically and
 print, per model, the mean over episodes of the closest grip-object distance (reach), the largest lift of the
 object, the final grip-object distance, the final object-goal distance where the task has a goal, and the success
-rate. The object is the block (pick, place) or the container (push).
+rate, then the share of episodes whose grip came within 4 cm of the object and that lifted it more than 2 cm.
+The object is the block (pick, place) or the container (push).
 
     python tools/primitive_stages.py runs/primitives/pick-right/sac_sbd/JacoPick-v0_1/checkpoint_*_steps.zip --episodes 10
 """
@@ -47,9 +48,11 @@ def episode_stages(model: sb3_sbd.SACSBD, env: gym.Env, object_id: int, seed: in
 def stages(model: sb3_sbd.SACSBD, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
     core = env.unwrapped
     object_id = core.model.body("container" if hasattr(core, "destination") else "block").id
-    rows = [episode_stages(model, env, object_id, seed + episode) for episode in range(episodes)]
+    rows = np.array([episode_stages(model, env, object_id, seed + episode) for episode in range(episodes)])
     names = ("closest_reach_m", "max_lift_m", "final_reach_m", "final_goal_xy_m", "success")
-    return dict(zip(names, np.mean(rows, axis=0), strict=True))
+    means = dict(zip(names, rows.mean(axis=0), strict=True))
+    # shares of episodes that reached (JacoPick's 4 cm reach switch) and lifted the object 2 cm (its in-air test)
+    return {**means, "reached_share": float(np.mean(rows[:, 0] < 0.04)), "lifted_share": float(np.mean(rows[:, 1] > 0.02))}
 
 
 def main() -> None:
@@ -62,8 +65,9 @@ def main() -> None:
     facts = run_facts(args.models[0].parent, args.models[0].name)
     env = gym.make(facts["env_id"], **facts["env_kwargs"])
     print(f"{facts['env_id']} {facts['env_kwargs'] or ''}")
-    print("| model | closest reach (m) | max lift (m) | final reach (m) | final goal xy (m) | success |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    columns = ("closest reach (m)", "max lift (m)", "final reach (m)", "final goal xy (m)", "success", "reached < 4 cm")
+    print("| model | " + " | ".join(columns) + " | lifted > 2 cm |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     steps = {path: int(m.group(1)) if (m := re.search(r"_(\d+)_steps", path.name)) else math.inf for path in args.models}
     for path in sorted(args.models, key=steps.__getitem__):
         row = stages(sb3_sbd.SACSBD.load(path, device="cpu"), env, args.episodes, args.seed)
