@@ -149,9 +149,13 @@ def missing_primitives_message(args: argparse.Namespace, primitives: dict[str, l
     return missing_primitives_message_for(METHOD[args.modular], args.env, missing)
 
 
-def wrap(env: gym.Env, primitives: dict[str, list[str]], skill_interval: int, behavior: bool) -> gym.Env:
+def wrap(
+    env: gym.Env, primitives: dict[str, list[str]], skill_interval: int, behavior: bool, allow_other_agents: bool = False
+) -> gym.Env:
     """The meta-level env PPO trains on."""
-    hierarchical = HierarchicalSkillEnv(env, primitives, skill_interval=skill_interval, behavior=behavior)
+    hierarchical = HierarchicalSkillEnv(
+        env, primitives, skill_interval=skill_interval, behavior=behavior, allow_other_agents=allow_other_agents
+    )
     return FlatHybridAction(hierarchical) if behavior else hierarchical
 
 
@@ -184,7 +188,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     skill_interval = args.skill_interval or (task_defaults(args.env, args.modular)[1] if args.env in TASKS else 1)
     log_dir = args.log_dir or pathlib.Path("logs") / "compose" / f"{args.env.split(':')[-1]}_{method}_seed{args.seed}"
     log_dir.mkdir(parents=True, exist_ok=True)
-    wrapper = functools.partial(wrap, primitives=primitives, skill_interval=skill_interval, behavior=behavior)
+    # the yml's default primitives may serve another agent than they were trained for (Bar-Moving's left arm)
+    yml_primitives = not args.primitive and args.env in TASKS
+    allow_other = yml_primitives and bool(
+        hierarchical_kwargs(hyperparams(METHOD[args.modular], args.env)).get("allow_other_agents", False)
+    )
+    wrapper = functools.partial(
+        wrap, primitives=primitives, skill_interval=skill_interval, behavior=behavior, allow_other_agents=allow_other
+    )
 
     monitor_kwargs = {"info_keywords": ("is_success",)}
     env = make_vec_env(
