@@ -28,11 +28,17 @@ default: &defaults
         save_freq: 10000
 
 # sb3-sbd's envs record is_success in the Monitor (rl_zoo3 plot_train -y success); `default`, for other envs, does not.
+# The reference's right-arm pick pays no stability terms: its loop updates the previous block pose before it measures
+# the right arm's move, so both terms are always 0 there (docs/envs_jaco.md). From scratch, with them the arm learns
+# to reach and never lifts in 300k steps; without them it picks (docs/results.md).
 JacoPick-v0:
   monitor_kwargs: dict(info_keywords=('is_success',))
   <<: *defaults
   diversity_coef: 0.01
   discriminator_loss_weight: 10.0
+  env_kwargs:
+    stability_xy_coef: 0.0
+    stability_rotation_coef: 0.0
 
 JacoPlaceCenter-v0:
   monitor_kwargs: dict(info_keywords=('is_success',))
