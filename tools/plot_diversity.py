@@ -36,7 +36,7 @@ def trajectories(name: str, latents: np.ndarray, seeds: list[int]) -> tuple[np.n
     and the success rate of the episodes.
     """
     primitive = sb3_sbd.as_primitive(name)
-    entry = primitive.metadata.get("manifest") or run_facts(pathlib.Path(name).parent)
+    entry = primitive.metadata.get("manifest") or run_facts(pathlib.Path(name).parent, pathlib.Path(name).name)
     env = gym.make(entry["env_id"], **entry["env_kwargs"])
     limit = env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 100
     out = np.zeros((len(latents), len(seeds), limit + 1, primitive.obs_dim))
