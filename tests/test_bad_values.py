@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 import yaml
 from gymnasium import spaces
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
-from toy_envs import PointReach, TwoPointReach
+from toy_envs import PointReach, StopAt, TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv
 from sb3_sbd.methods import load_meta_run
@@ -105,15 +104,6 @@ def test_shipped_left_arm_primitive_is_refused_on_the_right_arm():
 def test_diversity_coef_of_the_wrong_type(coef):
     with pytest.raises(ValueError, match="diversity_coef must be a"):
         SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=coef)
-
-
-class StopAt(BaseCallback):
-    def __init__(self, steps: int) -> None:
-        super().__init__()
-        self.steps = steps
-
-    def _on_step(self) -> bool:
-        return self.num_timesteps < self.steps
 
 
 def test_interrupted_run_is_refused_by_ship_and_the_methods(tmp_path):

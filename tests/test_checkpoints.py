@@ -190,17 +190,6 @@ def test_a_save_that_dies_leaves_the_previous_checkpoint(tmp_path, monkeypatch):
     assert not list(tmp_path.glob("*.tmp")), "a new run's callback removes what a killed save left"
 
 
-class StopAt(BaseCallback):
-    """Stops learn() after ``steps`` env steps, as an interrupted run."""
-
-    def __init__(self, steps: int) -> None:
-        super().__init__()
-        self.steps = steps
-
-    def _on_step(self) -> bool:
-        return self.num_timesteps < self.steps
-
-
 class InterruptAt(BaseCallback):
     """Raises KeyboardInterrupt at step ``at``, as Ctrl-C does (RL Zoo catches it and saves the model)."""
 

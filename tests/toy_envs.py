@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
+from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.policies.meta_policy import HybridBox
@@ -132,6 +133,17 @@ class TwoPointReach(gym.Env):
                 col, row = (np.clip([(x + 2) * 16, (2 - y) * 16], 1, 62)).astype(int)
                 image[row - 1 : row + 2, col - 1 : col + 2] = color
         return image
+
+
+class StopAt(BaseCallback):
+    """Stops learn() after ``steps`` env steps, as an interrupted run."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = steps
+
+    def _on_step(self) -> bool:
+        return self.num_timesteps < self.steps
 
 
 def register_toy_envs() -> None:
