@@ -28,7 +28,7 @@ from sb3_sbd.save_util import read_zip_json
 from sb3_sbd.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
 from sb3_sbd.zoo import read_run
 
-VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy", "dm-control")
+VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy")
 
 
 def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str, Any]:
