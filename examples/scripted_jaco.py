@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import argparse
 
-import gymnasium as gym
-
 import sb3_sbd  # noqa: F401  (registers the env ids)
 from sb3_sbd.envs.jaco.scripted import (
     ScriptedBarMoving,
@@ -18,6 +16,7 @@ from sb3_sbd.envs.jaco.scripted import (
     ScriptedPickPushPlace,
     ScriptedPlace,
     ScriptedPush,
+    scripted_successes,
 )
 
 PRIMITIVES = (
@@ -35,23 +34,6 @@ COMPOSITES = (
 )
 
 
-def successes(env_id: str, kwargs: dict, script: type, episodes: int) -> int:
-    """How many of ``episodes`` (seeds 0 .. episodes-1) end with ``info["is_success"]``."""
-    env = gym.make(env_id, **kwargs)
-    policy = script(env)
-    count = 0
-    for seed in range(episodes):
-        obs, _ = env.reset(seed=seed)
-        policy.reset()
-        done, info = False, {}
-        while not done:
-            obs, _, terminated, truncated, info = env.step(policy(obs))
-            done = terminated or truncated
-        count += bool(info["is_success"])
-    env.close()
-    return count
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=50, help="episodes per primitive task")
@@ -59,7 +41,7 @@ def main() -> None:
     args = parser.parse_args()
     for cases, episodes in ((PRIMITIVES, args.episodes), (COMPOSITES, args.composite_episodes)):
         for env_id, kwargs, script in cases:
-            count = successes(env_id, kwargs, script, episodes)
+            count = scripted_successes(env_id, script, range(episodes), **kwargs)
             print(f"{env_id:24s} {kwargs!s:18s} {script.__name__:22s} {count}/{episodes}")
 
 

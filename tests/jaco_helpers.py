@@ -1,4 +1,4 @@
-"""Helpers of the Jaco task tests: a still state to compute rewards by hand, moving objects, running scripts."""
+"""Helpers of the Jaco task tests: a still state to compute rewards by hand, moving objects."""
 
 from __future__ import annotations
 
@@ -26,21 +26,3 @@ def move_object(env: gym.Env, name: str, position=None, quat=None) -> None:
     if quat is not None:
         qpos[adr + 3 : adr + 7] = quat
     core.set_state(qpos, np.zeros(core.model.nv))
-
-
-def run_script(env: gym.Env, script, seed: int) -> dict:
-    """One episode of a scripted controller; the last step's info."""
-    obs, _ = env.reset(seed=seed)
-    script.reset()
-    done, info = False, {}
-    while not done:
-        obs, _, terminated, truncated, info = env.step(script(obs))
-        done = terminated or truncated
-    return info
-
-
-def successes(env_id: str, script_class, seeds, **kwargs) -> int:
-    """How many of ``seeds`` a scripted controller solves."""
-    env = gym.make(env_id, **kwargs)
-    script = script_class(env)
-    return sum(bool(run_script(env, script, seed)["is_success"]) for seed in seeds)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-from jaco_helpers import successes
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
 from sb3_sbd.envs.jaco.scripted import (
@@ -12,6 +11,7 @@ from sb3_sbd.envs.jaco.scripted import (
     ScriptedPickPushPlace,
     ScriptedPlace,
     ScriptedPush,
+    scripted_successes,
 )
 
 PRIMITIVES = [
@@ -26,21 +26,21 @@ COMPOSITES = [("JacoPickPushPlace-v0", ScriptedPickPushPlace), ("JacoBarMoving-v
 
 @pytest.mark.parametrize(("env_id", "script", "kwargs"), PRIMITIVES)
 def test_scripted_primitive_solves_a_few_episodes(env_id, script, kwargs):
-    assert successes(env_id, script, range(2), **kwargs) == 2
+    assert scripted_successes(env_id, script, range(2), **kwargs) == 2
 
 
 @pytest.mark.parametrize(("env_id", "script"), COMPOSITES)
 def test_scripted_schedule_solves_an_episode(env_id, script):
-    assert successes(env_id, script, [0]) == 1
+    assert scripted_successes(env_id, script, [0]) == 1
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("env_id", "script", "kwargs"), PRIMITIVES)
 def test_scripted_primitive_solves_at_least_45_of_50(env_id, script, kwargs):
-    assert successes(env_id, script, range(50), **kwargs) >= 45
+    assert scripted_successes(env_id, script, range(50), **kwargs) >= 45
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("env_id", "script"), COMPOSITES)
 def test_scripted_schedule_solves_at_least_8_of_10(env_id, script):
-    assert successes(env_id, script, range(10)) >= 8
+    assert scripted_successes(env_id, script, range(10)) >= 8

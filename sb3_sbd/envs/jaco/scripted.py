@@ -14,10 +14,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 
 from sb3_sbd.envs.jaco import bar_moving, scene
+from sb3_sbd.episodes import run_episode
 
 FINGERS_OPEN = -1.0
 FINGERS_CLOSED = 1.0
@@ -398,3 +400,22 @@ class ScriptedBarMoving:
         if self._stage < 2 and all(c.arrived(t) for c, t in zip(self._carries, targets, strict=True)):
             self._stage += 1
         return np.concatenate([carry(target) for carry, target in zip(self._carries, targets, strict=True)])
+
+
+def scripted_successes(env_id: str, script_class: type, seeds: Any, **env_kwargs: Any) -> int:
+    """
+    How many episodes a scripted controller solves (``info["is_success"]`` on the last step).
+
+    :param env_id: a Jaco env id
+    :param script_class: one of this module's controllers
+    :param seeds: the reset seeds of the episodes
+    :param env_kwargs: the env's arguments (``arm=...``)
+    """
+    env = gym.make(env_id, **env_kwargs)
+    script = script_class(env)
+    count = 0
+    for seed in seeds:
+        script.reset()  # it only forgets its plan, which its first call makes from the new start state
+        count += run_episode(env, script, seed).success
+    env.close()
+    return count
