@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from jaco_helpers import assert_potentials_telescope
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
 from sb3_sbd.envs.agents import get_agents
@@ -163,21 +164,7 @@ def test_failures_terminate_without_success(move):
 
 
 def test_potential_terms_telescope_over_an_episode():
-    env = gym.make("JacoPick-v0")
-    env.reset(seed=2)
-    core = env.unwrapped
-    start = core._potentials()
-    paid = dict.fromkeys(start, 0.0)
-    env.action_space.seed(2)
-    done = False
-    while not done:
-        _, _, terminated, truncated, info = env.step(env.action_space.sample())
-        for name in paid:
-            paid[name] += info[name]
-        done = terminated or truncated
-    end = core._potentials()
-    for name in paid:
-        assert paid[name] == pytest.approx(end[name] - start[name], abs=1e-9), name
+    assert_potentials_telescope("JacoPick-v0", seed=2)
 
 
 def test_seeding_is_deterministic_and_pickling_keeps_the_arguments():

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from jaco_helpers import freeze, move_object
+from jaco_helpers import assert_potentials_telescope, freeze, move_object
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
 from sb3_sbd.envs.jaco import place_starts
@@ -134,18 +134,4 @@ def test_left_arm_starts_mirror_the_right_arm_starts():
 
 
 def test_potential_terms_telescope():
-    env = gym.make("JacoPlaceTowardsArm-v0")
-    env.reset(seed=1)
-    core = env.unwrapped
-    start = core._potentials()
-    paid = dict.fromkeys(start, 0.0)
-    env.action_space.seed(1)
-    done = False
-    while not done:
-        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
-        assert reward == pytest.approx(sum(info[name] for name in core.reward_terms))
-        for name in paid:
-            paid[name] += info[name]
-        done = terminated or truncated
-    for name, value in core._potentials().items():
-        assert paid[name] == pytest.approx(value - start[name], abs=1e-9), name
+    assert_potentials_telescope("JacoPlaceTowardsArm-v0", seed=1)
