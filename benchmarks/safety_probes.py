@@ -39,11 +39,10 @@ import torch as th
 import yaml
 from gymnasium import spaces
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 sys.path.insert(0, str(pathlib.Path(__file__).parents[1] / "tests"))
-from toy_envs import PointReach, TwoPointReach
+from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 import sb3_sbd
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, methods, shipped, table, zoo
@@ -64,27 +63,6 @@ class Touch:
 
 
 PAYLOAD = base64.b64encode(pickle.dumps(Touch())).decode()
-
-
-class StopAt(BaseCallback):
-    def __init__(self, steps: int) -> None:
-        super().__init__()
-        self.steps = steps
-
-    def _on_step(self) -> bool:
-        return self.num_timesteps < self.steps
-
-
-class Poisoned(PointReach):
-    def __init__(self, what: str, value: float) -> None:
-        super().__init__()
-        self.what, self.value = what, value
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = super().step(action)
-        if self._t == 2:
-            obs, reward = (obs * self.value, reward) if self.what == "obs" else (obs, self.value)
-        return obs, reward, terminated, truncated, info
 
 
 def rewrite_zip(source: pathlib.Path, target: pathlib.Path, data=None, entries: dict | None = None) -> pathlib.Path:
@@ -145,7 +123,7 @@ def two_points(**kwargs) -> HierarchicalSkillEnv:
 
 
 def latent_steps(what: str, value: float) -> Any:
-    env = LatentVecEnv(DummyVecEnv([lambda: Poisoned(what, value)]), 2, seed=0)
+    env = LatentVecEnv(DummyVecEnv([lambda: Poisoned(what, value, at=2)]), 2, seed=0)
     env.reset()
     return [env.step(np.zeros((1, 2), dtype=np.float32)) for _ in range(3)]
 
@@ -245,7 +223,7 @@ def probes(model: pathlib.Path, stopped: pathlib.Path, stopped_ppo: pathlib.Path
             (
                 "values",
                 f"SACSBD.learn: env {what} = {value}",
-                lambda w=what, v=value: SACSBD("MlpPolicy", Poisoned(w, v), latent_dim=2, learning_starts=5).learn(10),
+                lambda w=what, v=value: SACSBD("MlpPolicy", Poisoned(w, v, at=2), latent_dim=2, learning_starts=5).learn(10),
                 always,
             )
         )

@@ -8,27 +8,13 @@ import pytest
 import yaml
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv
-from toy_envs import PointReach, StopAt, TwoPointReach
+from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv
 from sb3_sbd.methods import load_meta_run
 from sb3_sbd.ship import ship
 from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
 from sb3_sbd.zoo import read_run
-
-
-class Poisoned(PointReach):
-    """PointReach whose observation (or reward) turns NaN / inf at step 3."""
-
-    def __init__(self, what: str, value: float) -> None:
-        super().__init__()
-        self.what, self.value = what, value
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = super().step(action)
-        if self._t == 3:
-            obs, reward = (obs * self.value, reward) if self.what == "obs" else (obs, self.value)
-        return obs, reward, terminated, truncated, info
 
 
 @pytest.mark.parametrize(("what", "value"), [("obs", np.nan), ("obs", np.inf), ("reward", np.nan), ("reward", -np.inf)])

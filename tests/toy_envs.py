@@ -135,6 +135,20 @@ class TwoPointReach(gym.Env):
         return image
 
 
+class Poisoned(PointReach):
+    """PointReach whose observation (``what="obs"``) or reward (``"reward"``) turns ``value`` (NaN, inf) at step ``at``."""
+
+    def __init__(self, what: str, value: float, at: int = 3) -> None:
+        super().__init__()
+        self.what, self.value, self.at = what, value, at
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self._t == self.at:
+            obs, reward = (obs * self.value, reward) if self.what == "obs" else (obs, self.value)
+        return obs, reward, terminated, truncated, info
+
+
 class StopAt(BaseCallback):
     """Stops learn() after ``steps`` env steps, as an interrupted run."""
 
