@@ -152,54 +152,44 @@ def _add_looks(spec: mujoco.MjSpec) -> None:
     spec.visual.headlight.specular = [0.1, 0.1, 0.1]
 
 
+def _capsule(body: mujoco.MjsBody, name: str, length: np.ndarray) -> None:
+    """A leg capsule from the body's origin along ``length`` (x, y)."""
+    body.add_geom(
+        name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[LEG_RADIUS, 0, 0], fromto=[0, 0, 0, *length, 0], material="ant"
+    )
+
+
+def _add_segment(
+    parent: mujoco.MjsBody, name: str, pos: np.ndarray, joint: str, axis: list[float], joint_range: np.ndarray
+) -> mujoco.MjsBody:
+    """A leg body at ``pos`` (x, y) of its parent, on a hinge with the ant's armature and damping."""
+    body = parent.add_body(name=name, pos=[*pos, 0.0])
+    body.add_joint(
+        name=joint,
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=axis,
+        range=joint_range,
+        armature=JOINT_ARMATURE,
+        damping=JOINT_DAMPING,
+    )
+    return body
+
+
 def _add_ant(spec: mujoco.MjSpec, prefix: str, y: float) -> None:
     """One ant: a torso sphere on a free joint, four legs of three capsules with a hip and an ankle hinge, 8 motors."""
-    capsule = mujoco.mjtGeom.mjGEOM_CAPSULE
     torso = spec.worldbody.add_body(name=f"{prefix}torso", pos=[0.0, y, START_HEIGHT])
     torso.add_freejoint(name=f"{prefix}root")
     torso.add_geom(name=f"{prefix}torso_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[TORSO_RADIUS, 0, 0], material="ant")
     for index, diagonal, ankle_axis, ankle_range in LEGS:
         hip_len, thigh_len, shin_len = (np.array(diagonal) * length for length in LEG_SEGMENTS)
         # the torso-to-hip capsule is rigidly part of the torso (the reference puts it in a body without joints)
-        torso.add_geom(
-            name=f"{prefix}aux_{index}_geom",
-            type=capsule,
-            size=[LEG_RADIUS, 0, 0],
-            fromto=[0, 0, 0, *hip_len, 0],
-            material="ant",
+        _capsule(torso, f"{prefix}aux_{index}_geom", hip_len)
+        thigh = _add_segment(torso, f"{prefix}leg_{index}", hip_len, f"{prefix}hip_{index}", [0, 0, 1], HIP_RANGE)
+        _capsule(thigh, f"{prefix}leg_{index}_geom", thigh_len)
+        shin = _add_segment(
+            thigh, f"{prefix}shin_{index}", thigh_len, f"{prefix}ankle_{index}", list(ankle_axis), np.deg2rad(ankle_range)
         )
-        thigh = torso.add_body(name=f"{prefix}leg_{index}", pos=[*hip_len, 0.0])
-        thigh.add_joint(
-            name=f"{prefix}hip_{index}",
-            type=mujoco.mjtJoint.mjJNT_HINGE,
-            axis=[0, 0, 1],
-            range=HIP_RANGE,
-            armature=JOINT_ARMATURE,
-            damping=JOINT_DAMPING,
-        )
-        thigh.add_geom(
-            name=f"{prefix}leg_{index}_geom",
-            type=capsule,
-            size=[LEG_RADIUS, 0, 0],
-            fromto=[0, 0, 0, *thigh_len, 0],
-            material="ant",
-        )
-        shin = thigh.add_body(name=f"{prefix}shin_{index}", pos=[*thigh_len, 0.0])
-        shin.add_joint(
-            name=f"{prefix}ankle_{index}",
-            type=mujoco.mjtJoint.mjJNT_HINGE,
-            axis=list(ankle_axis),
-            range=np.deg2rad(ankle_range),
-            armature=JOINT_ARMATURE,
-            damping=JOINT_DAMPING,
-        )
-        shin.add_geom(
-            name=f"{prefix}ankle_{index}_geom",
-            type=capsule,
-            size=[LEG_RADIUS, 0, 0],
-            fromto=[0, 0, 0, *shin_len, 0],
-            material="ant",
-        )
+        _capsule(shin, f"{prefix}ankle_{index}_geom", shin_len)
     for joint in ACTUATED_JOINTS:
         spec.add_actuator(
             name=f"{prefix}{joint}",
