@@ -45,9 +45,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).parents[1] / "tests"))
 from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 import sb3_sbd
-from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, methods, shipped, table, zoo
-from sb3_sbd import ship as shipping
+from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, methods, table, zoo
 from sb3_sbd.evaluation import primitive_training_steps
+from sb3_sbd.primitives import ship as shipping
+from sb3_sbd.primitives import shipped
 from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
 
 PACKAGE = pathlib.Path(sb3_sbd.__file__).parent

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
-from sb3_sbd.shipped import shipped_primitives
+from sb3_sbd.primitives import shipped_primitives
 from sb3_sbd.zoo import hyperparams_dir, read_run, register_algos
 
 if TYPE_CHECKING:

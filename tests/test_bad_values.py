@@ -12,7 +12,7 @@ from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv
 from sb3_sbd.methods import load_meta_run
-from sb3_sbd.ship import ship
+from sb3_sbd.primitives.ship import ship
 from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
 from sb3_sbd.zoo import read_run
 

@@ -16,12 +16,13 @@ import torch as th
 from stable_baselines3 import PPO, SAC
 from toy_envs import TwoPointReach
 
-from sb3_sbd import SACSBD, FrozenPrimitive, methods, shipped
+from sb3_sbd import SACSBD, FrozenPrimitive, methods
 from sb3_sbd.envs import get_meta_obs_indices
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
 from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH
+from sb3_sbd.primitives import shipped
 
 TOY = "TwoPointReach-v0"
 LAYOUT = [{"name": a.name, "obs_indices": a.obs_indices, "action_indices": a.action_indices} for a in TwoPointReach().agents]

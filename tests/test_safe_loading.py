@@ -15,10 +15,11 @@ import torch as th
 import yaml
 from toy_envs import TwoPointReach
 
-from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, shipped
+from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive
 from sb3_sbd.evaluation import primitive_training_steps
+from sb3_sbd.primitives import shipped
+from sb3_sbd.primitives.ship import ship
 from sb3_sbd.safe_yaml import PythonTag, load_yaml
-from sb3_sbd.ship import ship
 from sb3_sbd.table import charged_steps
 from sb3_sbd.zoo import read_run
 

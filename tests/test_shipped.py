@@ -11,9 +11,9 @@ import yaml
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
-from sb3_sbd import shipped
 from sb3_sbd.envs.agents import get_agents
-from sb3_sbd.ship import ship
+from sb3_sbd.primitives import shipped
+from sb3_sbd.primitives.ship import ship
 
 
 @pytest.fixture

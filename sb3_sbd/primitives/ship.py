@@ -4,7 +4,9 @@ Ship a trained primitive: evaluate an RL Zoo run of ``sac_sbd``, write its actor
 them (see :meth:`sb3_sbd.FrozenPrimitive.load`), and a run that stopped before its target is refused unless its
 model file is named with ``--checkpoint``.
 
-    python -m sb3_sbd.ship runs/primitives/sac_sbd/JacoPick-v0_1 --name jaco/pick-right --episodes 100
+    python -m sb3_sbd ship runs/primitives/sac_sbd/JacoPick-v0_1 --name jaco/pick-right --episodes 100
+
+(``python -m sb3_sbd.ship`` runs the same.)
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import argparse
 import importlib.metadata
 import json
 import pathlib
+import sys
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -23,9 +27,9 @@ from stable_baselines3.common.monitor import Monitor
 import sb3_sbd
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.evaluation import PrimitivePolicy, evaluate_success
-from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.primitives.frozen import FrozenPrimitive
+from sb3_sbd.primitives.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
 from sb3_sbd.save_util import read_zip_json
-from sb3_sbd.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
 from sb3_sbd.zoo import read_run
 
 VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy")
@@ -131,18 +135,21 @@ def _initial_learning_rate(configured: Any, model: pathlib.Path) -> float | None
     return None
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_sbd ship", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder, e.g. logs/sac_sbd/JacoPick-v0_1")
     parser.add_argument("--name", required=True, help="primitive name, e.g. jaco/pick-right or jaco/pick-right-div0")
     parser.add_argument("--episodes", type=int, default=100, help="deterministic evaluation episodes (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env and of the z draws")
     parser.add_argument("--checkpoint", help="a model file of the run to ship instead of the final one")
     parser.add_argument("--out", type=pathlib.Path, default=PRIMITIVES_DIR, help="folder of primitives and manifest")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     entry = ship(args.run_dir, args.name, args.episodes, args.seed, args.out, args.checkpoint)
     print(f"{args.name}: success {entry['success_rate']:.3f} over {entry['eval_episodes']} episodes, {entry['steps']} steps")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -7,10 +7,10 @@ import json
 import pathlib
 from typing import Any
 
-from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.primitives.frozen import FrozenPrimitive
 
 #: Folder of the shipped primitive files and their manifest.
-PRIMITIVES_DIR = pathlib.Path(__file__).parent / "assets" / "primitives"
+PRIMITIVES_DIR = pathlib.Path(__file__).parents[1] / "assets" / "primitives"
 MANIFEST = PRIMITIVES_DIR / "manifest.json"
 
 

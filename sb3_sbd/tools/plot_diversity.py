@@ -24,7 +24,7 @@ import numpy as np
 import sb3_sbd
 from sb3_sbd.callbacks import mean_pairwise_distance
 from sb3_sbd.episodes import run_episode
-from sb3_sbd.ship import run_facts
+from sb3_sbd.primitives.ship import run_facts
 
 # Per-agent observation layout of the Jaco envs (docs/envs_jaco.md): arm 18, hand 13 (position first), object 13.
 HAND, OBJECT = slice(18, 21), slice(31, 34)

@@ -20,7 +20,7 @@ import numpy as np
 
 import sb3_sbd
 from sb3_sbd.episodes import predictor_policy, run_episode
-from sb3_sbd.ship import run_facts
+from sb3_sbd.primitives.ship import run_facts
 
 
 def episode_stages(model: sb3_sbd.SACSBD, env: gym.Env, object_id: int, seed: int) -> list[float]:
