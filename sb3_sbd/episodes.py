@@ -4,14 +4,25 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.type_aliases import PolicyPredictor
 
 #: observation -> action
 Policy = Callable[[np.ndarray], np.ndarray]
+
+
+class Predictor(Protocol):
+    """
+    Anything with SB3's ``predict`` (PPO, SACSBD, JointSBD, ``FrozenMetaPolicy``). Looser than SB3's
+    ``PolicyPredictor``, which SACSBD (its state is z, an array) and ``FrozenMetaPolicy`` (array observations only)
+    do not match exactly.
+    """
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False
+    ) -> tuple[np.ndarray, Any]: ...
 
 
 @dataclass
@@ -42,7 +53,7 @@ class Episode:
         return bool(self.infos[-1].get("is_success", False)) if self.infos else False
 
 
-def predictor_policy(model: PolicyPredictor, deterministic: bool = True, state: Any = None) -> Policy:
+def predictor_policy(model: Predictor, deterministic: bool = True, state: Any = None) -> Policy:
     """
     A policy that calls ``model.predict`` and hands it back the state it returned, so that a model whose state is
     the behavior embedding (SACSBD's z, JointSBD's z and its clock) keeps one z for the episode. Make one per
@@ -88,4 +99,4 @@ def run_episode(
     return episode
 
 
-__all__ = ["Episode", "Policy", "predictor_policy", "run_episode"]
+__all__ = ["Episode", "Policy", "Predictor", "predictor_policy", "run_episode"]

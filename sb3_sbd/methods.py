@@ -263,7 +263,7 @@ def load_meta_run(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m sb3_sbd.methods", description=__doc__.split("\n\n")[0].strip())
+    parser = argparse.ArgumentParser(prog="python -m sb3_sbd methods", description=__doc__.split("\n\n")[0].strip())
     commands = parser.add_subparsers(dest="command", required=True)
     commands.add_parser("list", help="the methods, their RL Zoo algorithm and config, and the tasks")
     for name, help_ in (

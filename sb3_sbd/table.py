@@ -187,7 +187,7 @@ def plot_curves(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sb3_sbd.table", description=__doc__.split("\n\n")[0].strip())
+    parser = argparse.ArgumentParser(prog="python -m sb3_sbd table", description=__doc__.split("\n\n")[0].strip())
     parser.add_argument("log_folder", help="root of the runs (the -f of python -m sb3_sbd.methods train)")
     parser.add_argument("--out", default=None, help="the Markdown file to write (default: <log_folder>/results.md)")
     parser.add_argument("--window", type=int, default=100, help="episodes of the learning curves' moving average")

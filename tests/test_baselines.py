@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import pathlib
 import shutil
-import subprocess
-import sys
 from collections.abc import Iterator
 
 import gymnasium as gym
@@ -16,7 +16,7 @@ import torch as th
 from stable_baselines3 import PPO, SAC
 from toy_envs import TwoPointReach
 
-from sb3_sbd import SACSBD, FrozenPrimitive, methods
+from sb3_sbd import SACSBD, FrozenPrimitive, cli, methods
 from sb3_sbd.envs import get_meta_obs_indices
 from sb3_sbd.joint import JointSBD
 from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
@@ -283,9 +283,10 @@ def check_run(method: str, task: str, run: pathlib.Path) -> None:
         with pytest.raises(FileNotFoundError, match=r"nope\.zip is missing; the run's checkpoints"):
             load_meta_run(run, "nope.zip")
         if task.startswith("Jaco"):
-            script = pathlib.Path(__file__).parents[1] / "tools" / "composed_stages.py"
-            out = subprocess.run([sys.executable, str(script), str(run), "--episodes", "1"], capture_output=True, text=True)
-            assert out.returncode == 0 and "| success |" in out.stdout and "agent 1:" in out.stdout, out.stderr[-2000:]
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                assert cli.main(["composed_stages", str(run), "--episodes", "1"]) == 0
+            assert "| success |" in out.getvalue() and "agent 1:" in out.getvalue()
         return
     env = gym.make(task)
     obs, _ = env.reset(seed=0)

@@ -7,7 +7,7 @@ target in xy, success. Both: episodes with arm-arm contact, the share of steps e
 With --z-usage (Modular-SBD): whether the meta policy uses z, i.e. the spread of its chosen z within an episode and
 its success with z forced to 0 on the same start states (sb3_sbd.evaluation.behavior_usage).
 
-    python tools/composed_stages.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 --episodes 20
+    python -m sb3_sbd composed_stages runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 --episodes 20
 """
 
 from __future__ import annotations
@@ -15,20 +15,22 @@ from __future__ import annotations
 import argparse
 import math
 import pathlib
+import sys
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.type_aliases import PolicyPredictor
 
 import sb3_sbd  # noqa: F401  (registers the envs)
 from sb3_sbd.envs.jaco import scene
-from sb3_sbd.episodes import predictor_policy, run_episode
+from sb3_sbd.episodes import Predictor, predictor_policy, run_episode
 from sb3_sbd.evaluation import behavior_usage
 from sb3_sbd.methods import load_meta_run
 
 
-def episode_facts(model: PolicyPredictor, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
-    core = env.unwrapped
+def episode_facts(model: Predictor, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
+    core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
     ppp = hasattr(core, "destination")
     obj_id = core.model.body("block" if ppp else "bar").id
     rest = scene.REST_HEIGHT["block" if ppp else "bar"]
@@ -49,14 +51,16 @@ def episode_facts(model: PolicyPredictor, env: gym.Env, seed: int) -> tuple[dict
     return facts, np.array([info["skills"] for info in episode.infos])
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_sbd composed_stages", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder of a meta policy")
     parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=7000)
     parser.add_argument("--z-usage", action="store_true", help="also evaluate with z = 0 (Modular-SBD runs)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
     env = wrapper(gym.make(env_id))
     rows, skills = [], []
@@ -74,8 +78,10 @@ def main() -> None:
         shares = ", ".join(f"{name} {np.mean(steps[:, agent] == k):.2f}" for k, name in enumerate(names))
         print(f"agent {agent}: {shares}")
     if args.z_usage:
-        print(behavior_usage(model, env, n_eval_episodes=args.episodes, seed=args.seed))
+        # FrozenMetaPolicy.predict takes array observations only (SB3's protocol allows dicts too): this env's are arrays
+        print(behavior_usage(model, env, n_eval_episodes=args.episodes, seed=args.seed))  # type: ignore[arg-type]
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

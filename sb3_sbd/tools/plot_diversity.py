@@ -4,8 +4,8 @@ from the same start states, plot the hand trajectories (the SBD primitive beside
 shipped) and print the spread of final hand and object positions across z against the spread across start states,
 and the success rate of those episodes. A name is a shipped primitive or the model zip of an RL Zoo run.
 
-    python tools/plot_diversity.py --names jaco/pick-right jaco/push-left --out docs/img
-    python tools/plot_diversity.py --names logs/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
+    python -m sb3_sbd plot_diversity --names jaco/pick-right jaco/push-left --out docs/img
+    python -m sb3_sbd plot_diversity --names logs/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import functools
 import pathlib
+import sys
+from collections.abc import Sequence
 
 import gymnasium as gym
 import matplotlib
@@ -56,13 +58,15 @@ def spreads(obs: np.ndarray, part: slice) -> tuple[float, float]:
     return mean_pairwise_distance(finals.mean(axis=1)), float(np.mean([mean_pairwise_distance(f) for f in finals]))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_sbd plot_diversity", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--names", nargs="+", default=["jaco/pick-right", "jaco/place-center", "jaco/push-left"])
     parser.add_argument("--latents", type=int, default=5, help="number of z values (drawn from N(0, I), seed 0)")
     parser.add_argument("--seeds", type=int, default=5, help="start states per z")
-    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs/img"))
-    args = parser.parse_args()
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("logs/diversity"), help="folder of the figures")
+    args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     latents = np.random.default_rng(0).standard_normal((args.latents, 5))
     seeds = list(range(args.seeds))
@@ -92,7 +96,8 @@ def main() -> None:
         fig.savefig(path, dpi=110)
         plt.close(fig)
         print(f"<!-- wrote {path} -->")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -5,7 +5,7 @@ object, the final grip-object distance, the final object-goal distance where the
 rate, then the share of episodes whose grip came within 4 cm of the object and that lifted it more than 2 cm.
 The object is the block (pick, place) or the container (push).
 
-    python tools/primitive_stages.py runs/primitives/pick-right/sac_sbd/JacoPick-v0_1/checkpoint_*_steps.zip --episodes 10
+    python -m sb3_sbd primitive_stages runs/primitives/pick-right/sac_sbd/JacoPick-v0_1/checkpoint_*_steps.zip --episodes 10
 """
 
 from __future__ import annotations
@@ -14,6 +14,9 @@ import argparse
 import math
 import pathlib
 import re
+import sys
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -25,7 +28,7 @@ from sb3_sbd.primitives.ship import run_facts
 
 def episode_stages(model: sb3_sbd.SACSBD, env: gym.Env, object_id: int, seed: int) -> list[float]:
     """Closest and final grip-object distance, largest lift, final object-goal xy distance, success of one episode."""
-    core = env.unwrapped
+    core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
     policy = predictor_policy(model, state=np.random.default_rng(seed).standard_normal(model.latent_dim))
     heights: list[float] = []  # the first one right after the reset
     reaches: list[float] = []
@@ -46,7 +49,7 @@ def episode_stages(model: sb3_sbd.SACSBD, env: gym.Env, object_id: int, seed: in
 
 
 def stages(model: sb3_sbd.SACSBD, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
-    core = env.unwrapped
+    core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
     object_id = core.model.body("container" if hasattr(core, "destination") else "block").id
     rows = np.array([episode_stages(model, env, object_id, seed + episode) for episode in range(episodes)])
     names = ("closest_reach_m", "max_lift_m", "final_reach_m", "final_goal_xy_m", "success")
@@ -55,12 +58,14 @@ def stages(model: sb3_sbd.SACSBD, env: gym.Env, episodes: int, seed: int) -> dic
     return {**means, "reached_share": float(np.mean(rows[:, 0] < 0.04)), "lifted_share": float(np.mean(rows[:, 1] > 0.02))}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_sbd primitive_stages", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("models", nargs="+", type=pathlib.Path, help="SACSBD zips of one RL Zoo run (final or checkpoints)")
     parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes per model")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (and of its z)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     # env id and kwargs from the run folder; naming a model file lets a run that is still training be probed
     facts = run_facts(args.models[0].parent, args.models[0].name)
     env = gym.make(facts["env_id"], **facts["env_kwargs"])
@@ -72,7 +77,8 @@ def main() -> None:
     for path in sorted(args.models, key=steps.__getitem__):
         row = stages(sb3_sbd.SACSBD.load(path, device="cpu"), env, args.episodes, args.seed)
         print(f"| {path.name} | " + " | ".join(f"{value:.3f}" for value in row.values()) + " |")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

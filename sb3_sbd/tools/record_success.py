@@ -4,7 +4,7 @@ modular-sbd|modular <task>`): deterministic episodes from seeds ``--seed``, ``--
 rendering until one succeeds, then that episode is replayed (same seed, deterministic, so the same episode) with
 offscreen rendering at every env step and written as an mp4.
 
-    MUJOCO_GL=egl python tools/record_success.py runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 \
+    MUJOCO_GL=egl python -m sb3_sbd record_success runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 \
         --out docs/video/JacoPickPushPlace-v0_Modular-SBD.mp4
 """
 
@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+import sys
+from collections.abc import Sequence
 
 import gymnasium as gym
 import imageio
@@ -21,14 +23,16 @@ from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.methods import load_meta_run
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_sbd record_success", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder of a meta policy")
     parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
     parser.add_argument("--out", type=pathlib.Path, required=True, help="mp4 to write")
     parser.add_argument("--seed", type=int, default=5000, help="seed of the first episode tried")
     parser.add_argument("--tries", type=int, default=100, help="episodes tried before giving up")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
 
     env = wrapper(gym.make(env_id))  # one env for all tries: each reset with its seed starts the same episode
@@ -43,7 +47,8 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     imageio.mimsave(args.out, frames, fps=frames_env.unwrapped.metadata.get("render_fps", 30))  # type: ignore[arg-type]
     print(f"{env_id}: seed {seed} succeeded (replay success: {replayed}); wrote {args.out} ({len(frames)} frames)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -9,14 +9,17 @@ a learned meta policy (z = 0 for every agent) and print the success rate and whe
 
 A check of the skills, not a method of the paper.
 
-    python tools/scheduled_compose.py --episodes 20
-    python tools/scheduled_compose.py --env JacoBarMoving-v0 --modular    # the diversity-0 twins
+    python -m sb3_sbd scheduled_compose --episodes 20
+    python -m sb3_sbd scheduled_compose --env JacoBarMoving-v0 --modular    # the diversity-0 twins
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -58,19 +61,21 @@ class Schedule:
         return np.array([place, place] if self.bar_moving else [place, 0])
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_sbd scheduled_compose", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--env", choices=sorted(PRIMITIVES), default="JacoPickPushPlace-v0")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hold", type=int, default=5, help="steps with the object up before switching to place")
     parser.add_argument("--switch", type=int, default=80, help="switch to place after this many steps in any case")
     parser.add_argument("--modular", action="store_true", help="use the diversity-0 twins")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     suffix = "-div0" if args.modular else ""
     primitives = {agent: [f"{name}{suffix}" for name in names] for agent, names in PRIMITIVES[args.env].items()}
     env = sb3_sbd.HierarchicalSkillEnv(gym.make(args.env), primitives, skill_interval=1, behavior=False)
-    core = env.unwrapped
+    core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
     bar_moving = args.env == "JacoBarMoving-v0"
     obj_id = core.model.body("bar" if bar_moving else "block").id
     successes, lifted, xy_errors, heights, switches = [], 0, [], [], []
@@ -94,7 +99,8 @@ def main() -> None:
             f"final bar: xy distance to the target {np.mean(xy_errors):.3f} m (max {np.max(xy_errors):.3f}), "
             f"height above it {np.mean(heights):.3f} m (min {np.min(heights):.3f}); success needs < 0.04 for both"
         )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

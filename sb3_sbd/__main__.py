@@ -1,0 +1,7 @@
+"""``python -m sb3_sbd <command>``: see :mod:`sb3_sbd.cli`."""
+
+import sys
+
+from sb3_sbd.cli import main
+
+sys.exit(main())
