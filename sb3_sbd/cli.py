@@ -33,6 +33,7 @@ class Command:
 COMMANDS = {
     "methods": Command("sb3_sbd.methods", "train the paper's six methods on its three tasks through RL Zoo"),
     "table": Command("sb3_sbd.table", "collect finished method runs into the paper's Table 1 and learning curves"),
+    "recipes": Command("sb3_sbd.recipes", "how each primitive is trained; train one through RL Zoo"),
     "ship": Command("sb3_sbd.primitives.ship", "evaluate an RL Zoo run of a primitive and ship it with the package"),
 }
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import shlex
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -28,7 +27,9 @@ import yaml
 
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.primitives import shipped_primitives
-from sb3_sbd.zoo import hyperparams_dir, read_run, register_algos
+from sb3_sbd.recipes import PrimitiveRecipe, command_line, find_recipe, name_of_folder
+from sb3_sbd.zoo import hyperparams_dir, read_run
+from sb3_sbd.zoo import train as zoo_train
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -64,35 +65,6 @@ METHODS = {
     "marl-sbd": Method("MARL-SBD", "joint_sbd", "joint_sbd_marl.yml"),
     "modular": Method("Modular", "ppo", "ppo_modular.yml"),
     "modular-sbd": Method("Modular-SBD", "ppo", "ppo.yml"),
-}
-
-
-@dataclass(frozen=True)
-class PrimitiveRecipe:
-    """
-    How a primitive the modular methods' yml files name is trained: ``logs/primitives/<name>[-div0]/`` holds the
-    RL Zoo run of ``sac_sbd`` on ``env_id`` (``-div0``: with ``diversity_coef`` 0, for the Modular baseline).
-
-    :param env_id: the primitive's env
-    :param env_kwargs: its env arguments, in ``rl_zoo3 --env-kwargs`` syntax
-    """
-
-    env_id: str
-    env_kwargs: str = ""
-
-    def command(self, folder: str, modular: bool) -> str:
-        kwargs = f" --env-kwargs {self.env_kwargs}" if self.env_kwargs else ""
-        diversity = " --hyperparams diversity_coef:0.0" if modular else ""
-        return f"rl_zoo3 train --algo sac_sbd --env {self.env_id}{kwargs}{diversity} -f {folder} --seed 0"
-
-
-#: The primitives of hyperparams/ppo.yml and ppo_modular.yml, by folder name under ``logs/primitives/``.
-PRIMITIVES = {
-    "jaco-pick-right": PrimitiveRecipe("JacoPick-v0", "arm:\"'right'\""),
-    "jaco-place-center-right": PrimitiveRecipe("JacoPlaceCenter-v0"),
-    "jaco-place-towards-arm-right": PrimitiveRecipe("JacoPlaceTowardsArm-v0"),
-    "jaco-push-left": PrimitiveRecipe("JacoPush-v0", "arm:\"'left'\""),
-    **{f"ant-{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0") for d in ("up", "down", "left", "right")},
 }
 
 
@@ -146,19 +118,24 @@ def primitive_available(primitive: str) -> bool:
     return pathlib.Path(primitive).is_file() or primitive in shipped_primitives()
 
 
-def primitive_command(path: str | pathlib.Path) -> str | None:
+def primitive_recipe(path: str | pathlib.Path) -> tuple[PrimitiveRecipe, pathlib.Path] | None:
     """
-    The command that trains the primitive a yml file expects at ``path`` (``logs/primitives/<name>/...``, the
-    layout of :data:`PRIMITIVES`), or None for a path outside that layout.
+    The recipe of the primitive a yml file expects at ``path`` and the folder of its runs (``logs/primitives/ant-up``
+    for ``logs/primitives/ant-up/sac_sbd/...``, the layout of :func:`sb3_sbd.recipes.log_folder`), or None for a path
+    outside that layout.
     """
     parts = pathlib.Path(path).parts
     if "primitives" not in parts[:-1]:
         return None
     i = parts.index("primitives") + 1
-    recipe = PRIMITIVES.get(parts[i].removesuffix("-div0"))
-    if recipe is None:
-        return None
-    return recipe.command(str(pathlib.Path(*parts[: i + 1])), modular=parts[i].endswith("-div0"))
+    recipe = find_recipe(name_of_folder(parts[i]))
+    return None if recipe is None else (recipe, pathlib.Path(*parts[: i + 1]))
+
+
+def primitive_command(path: str | pathlib.Path) -> str | None:
+    """The command that trains the primitive a yml file expects at ``path`` (see :func:`primitive_recipe`), or None."""
+    found = primitive_recipe(path)
+    return None if found is None else found[0].command(found[1])
 
 
 def missing_primitives(method: str, task: str) -> list[str]:
@@ -175,26 +152,16 @@ def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -
         lines += [f"  {command}" for command in known]
     for path in (path for path, command in commands.items() if not command):
         if path.startswith("jaco/"):  # a shipped primitive's name: trained by the script, then shipped
+            name = path.removeprefix("jaco/")
+            recipe = find_recipe(path)
+            env_id = recipe.env_id if recipe else "<Env>"
             lines.append(
-                f"  {path}: bash examples/train_primitives.sh {path.removeprefix('jaco/')}, then "
-                f"python -m sb3_sbd.ship runs/primitives/{path.removeprefix('jaco/')}/sac_sbd/<Env>_1 --name {path}"
+                f"  {path}: bash examples/train_primitives.sh {name}, then "
+                f"python -m sb3_sbd.ship runs/primitives/{name}/sac_sbd/{env_id}_1 --name {path}"
             )
         else:
             lines.append(f"  {path}: train a SACSBD primitive for this agent and save it there")
     return "\n".join(lines)
-
-
-def zoo_train(argv: Sequence[str]) -> None:
-    """Run ``rl_zoo3 train`` with these arguments, in this process (so sb3-sbd's algorithms are registered)."""
-    import rl_zoo3.train
-
-    register_algos()
-    saved = sys.argv
-    sys.argv = ["rl_zoo3 train", *argv]
-    try:
-        rl_zoo3.train.train()
-    finally:
-        sys.argv = saved
 
 
 def train_argv(
@@ -274,6 +241,9 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_argument("method", help=f"one of {', '.join(METHODS)}, or all")
         sub.add_argument("task", help=f"one of {', '.join(TASKS)}, or all")
         sub.add_argument("-n", "--n-timesteps", type=int, default=None, help="training steps (default: the yml's budget)")
+    commands.choices["primitives"].add_argument(
+        "-params", "--hyperparams", nargs="+", default=[], help="key:value settings for rl_zoo3, after the recipe's"
+    )
     train = commands.choices["train"]
     train.add_argument("--seeds", type=int, nargs="+", default=[0], help="one run per seed")
     train.add_argument("-f", "--log-folder", default="logs", help="root of the runs: <log-folder>/<method>/<algo>/<task>_<n>")
@@ -301,13 +271,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         for method in methods:
             for task in tasks:
                 for path in missing_primitives(method, task):
-                    command = primitive_command(path)
-                    if command is None:
-                        print(f"{path} is not a path of sb3_sbd.methods.PRIMITIVES: train it yourself", file=sys.stderr)
+                    found = primitive_recipe(path)
+                    if found is None:
+                        print(f"{path} is not a path of a recipe (sb3_sbd.recipes): train it yourself", file=sys.stderr)
                         return 2
                     steps = ["-n", str(args.n_timesteps)] if args.n_timesteps else []
-                    print(command + "".join(f" {arg}" for arg in [*steps, *zoo_args]))
-                    zoo_train([*shlex.split(command)[2:], *steps, *zoo_args])
+                    run = [*found[0].train_argv(found[1], hyperparams=args.hyperparams), *steps, *zoo_args]
+                    print(command_line(run))
+                    zoo_train(run)
         return 0
     missing = {(m, t): paths for m in methods for t in tasks if (paths := missing_primitives(m, t))}
     if missing:
@@ -319,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 continue
             for seed in args.seeds:
                 run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
-                print("rl_zoo3 train " + shlex.join([*run, *zoo_args]))
+                print(command_line([*run, *zoo_args]))
                 zoo_train([*run, *zoo_args])
     if missing:
         print("\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items()), file=sys.stderr)

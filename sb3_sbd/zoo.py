@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import functools
 import pathlib
+import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
@@ -119,6 +121,19 @@ def register_algos(utils_module: ModuleType | None = None) -> None:
 
         utils_module = rl_zoo3.utils
     utils_module.ALGOS.update(ZOO_ALGOS)
+
+
+def train(argv: Sequence[str]) -> None:
+    """Run ``rl_zoo3 train`` with these arguments in this process, with sb3-sbd's algorithms registered."""
+    import rl_zoo3.train
+
+    register_algos()
+    saved = sys.argv
+    sys.argv = ["rl_zoo3 train", *argv]
+    try:
+        rl_zoo3.train.train()
+    finally:
+        sys.argv = saved
 
 
 def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> None:

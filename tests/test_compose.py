@@ -19,9 +19,10 @@ from toy_envs import PointReach
 
 import sb3_sbd
 from sb3_sbd.evaluation import success_curve
-from sb3_sbd.methods import PRIMITIVES
+from sb3_sbd.methods import primitive_recipe
 from sb3_sbd.policies.meta_policy import HybridBox, MetaPolicy
 from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.recipes import RECIPES, PrimitiveRecipe
 from sb3_sbd.sac_sbd import SACSBD
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -80,6 +81,15 @@ def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch,
     assert "--hyperparams diversity_coef:0.0" in capsys.readouterr().err
 
 
+def test_missing_primitives_are_made_by_the_recipe_table(tmp_path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(RECIPES, "ant/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
+    assert compose.main(["--env", "AntPush-v0"]) == 2
+    err = capsys.readouterr().err
+    assert RECIPES["ant/up"].command("logs/primitives/ant-up") in err
+    assert "--env AntMove-v0 --env-kwargs" in err and "--env AntMoveUp-v0" not in err
+
+
 @pytest.mark.parametrize("modular", [False, True])
 def test_small_run_on_a_toy_task(tmp_path, toy_primitives, capsys, modular) -> None:
     reach, reach2 = toy_primitives
@@ -114,9 +124,8 @@ def test_default_run_on_jaco(tmp_path, monkeypatch, capsys) -> None:
     for path in {path for paths in primitives.values() for path in paths}:
         if compose.primitive_available(path):
             continue  # a shipped primitive
-        recipe = PRIMITIVES[pathlib.Path(path).parts[2]]
-        kwargs = {"arm": "right" if "right" in path else "left"} if recipe.env_kwargs else {}
-        train_primitive(gym.make(recipe.env_id, **kwargs), tmp_path / path)
+        recipe, _ = primitive_recipe(path)
+        train_primitive(gym.make(recipe.env_id, **recipe.env_kwargs), tmp_path / path)
     assert compose.main(["--timesteps", "2048", "--eval-episodes", "2", "--video"]) == 0
     log_dir = tmp_path / "logs" / "compose" / "JacoPickPushPlace-v0_Modular-SBD_seed0"
     assert (log_dir / "meta_policy.zip").is_file() and (log_dir / "episode.mp4").is_file()

@@ -65,6 +65,19 @@ def test_ship_a_checkpoint_and_record_the_demonstrations(zoo_run, tmp_path):
         ship(zoo_run, "jaco/x", episodes=1, seed=0, out_dir=tmp_path, checkpoint="rl_model_9_steps.zip")
 
 
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("jaco/push-left", "The recipe of jaco/push-left trains on JacoPush-v0 for agent 'left'"),
+        ("jaco/pick-right-div0", "The recipe of jaco/pick-right-div0 has diversity 0.0, the run 0.01"),
+    ],
+)
+def test_ship_refuses_a_run_that_is_not_of_the_names_recipe(zoo_run, tmp_path, name, message):
+    with pytest.raises(ValueError, match=message):
+        ship(zoo_run, name, episodes=1, seed=0, out_dir=tmp_path)
+    assert not list(tmp_path.glob("**/*.npz")), "refused before anything was written"
+
+
 def test_unfinished_run_says_so(zoo_run):
     (zoo_run / "JacoPick-v0.zip").unlink()
     with pytest.raises(FileNotFoundError, match="not finished"):

@@ -2,7 +2,8 @@
 Ship a trained primitive: evaluate an RL Zoo run of ``sac_sbd``, write its actor and discriminator weights to
 ``sb3_sbd/assets/primitives/<name>.npz`` and its manifest entry. The run's files are read without running code from
 them (see :meth:`sb3_sbd.FrozenPrimitive.load`), and a run that stopped before its target is refused unless its
-model file is named with ``--checkpoint``.
+model file is named with ``--checkpoint``. A run shipped under the name of a recipe (``python -m sb3_sbd recipes``)
+must be one of that recipe: its env, its agent, diversity 0 for a ``-div0`` name.
 
     python -m sb3_sbd ship runs/primitives/sac_sbd/JacoPick-v0_1 --name jaco/pick-right --episodes 100
 
@@ -29,6 +30,7 @@ from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.evaluation import PrimitivePolicy, evaluate_success
 from sb3_sbd.primitives.frozen import FrozenPrimitive
 from sb3_sbd.primitives.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
+from sb3_sbd.recipes import check_run
 from sb3_sbd.save_util import read_zip_json
 from sb3_sbd.zoo import read_run
 
@@ -85,6 +87,7 @@ def ship(
     agents = get_agents(env) if hasattr(env.unwrapped, "agents") else ()
     if len(agents) == 1:  # the agent it was trained for: HierarchicalSkillEnv refuses it on the env's other agents
         primitive.metadata["agent"] = agents[0].name
+    check_run(name, facts["env_id"], primitive.metadata.get("agent"), primitive.metadata["diversity_coef"])
     env.reset(seed=seed)
     np.random.seed(seed)  # the z of each episode comes from NumPy's global generator, as SACSBD.predict draws it
     policy = PrimitivePolicy(primitive)

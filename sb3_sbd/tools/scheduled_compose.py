@@ -7,7 +7,8 @@ a learned meta policy (z = 0 for every agent) and print the success rate and whe
 - JacoBarMoving-v0: both arms pick until the bar has been 7 cm up for ``--hold`` steps (or ``--switch`` steps have
   passed), then both place towards the arm.
 
-A check of the skills, not a method of the paper.
+The primitives are those of the task's entry in hyperparams/ppo.yml (ppo_modular.yml with ``--modular``). A check
+of the skills, not a method of the paper.
 
     python -m sb3_sbd scheduled_compose --episodes 20
     python -m sb3_sbd scheduled_compose --env JacoBarMoving-v0 --modular    # the diversity-0 twins
@@ -28,14 +29,10 @@ from gymnasium.envs.mujoco import MujocoEnv
 import sb3_sbd
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.episodes import run_episode
+from sb3_sbd.methods import hierarchical_kwargs, hyperparams
 
-PRIMITIVES = {
-    "JacoPickPushPlace-v0": {"right": ["jaco/pick-right", "jaco/place-center"], "left": ["jaco/push-left"]},
-    "JacoBarMoving-v0": {
-        "right": ["jaco/pick-right", "jaco/place-towards-arm"],
-        "left": ["jaco/pick-right", "jaco/place-towards-arm"],
-    },
-}
+#: The tasks it schedules; their primitives are those of the task's entry in hyperparams/ppo.yml (ppo_modular.yml).
+TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0")
 
 
 class Schedule:
@@ -65,16 +62,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_sbd scheduled_compose", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--env", choices=sorted(PRIMITIVES), default="JacoPickPushPlace-v0")
+    parser.add_argument("--env", choices=TASKS, default="JacoPickPushPlace-v0")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hold", type=int, default=5, help="steps with the object up before switching to place")
     parser.add_argument("--switch", type=int, default=80, help="switch to place after this many steps in any case")
-    parser.add_argument("--modular", action="store_true", help="use the diversity-0 twins")
+    parser.add_argument("--modular", action="store_true", help="use the diversity-0 twins (ppo_modular.yml's)")
     args = parser.parse_args(argv)
-    suffix = "-div0" if args.modular else ""
-    primitives = {agent: [f"{name}{suffix}" for name in names] for agent, names in PRIMITIVES[args.env].items()}
-    env = sb3_sbd.HierarchicalSkillEnv(gym.make(args.env), primitives, skill_interval=1, behavior=False)
+    skills = hierarchical_kwargs(hyperparams("modular" if args.modular else "modular-sbd", args.env))
+    primitives = skills["primitives"]
+    env = sb3_sbd.HierarchicalSkillEnv(
+        gym.make(args.env),
+        primitives,
+        skill_interval=1,
+        behavior=False,
+        allow_other_agents=skills.get("allow_other_agents", False),  # Bar-Moving's left arm runs right-arm primitives
+    )
     core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
     bar_moving = args.env == "JacoBarMoving-v0"
     obj_id = core.model.body("bar" if bar_moving else "block").id

@@ -1,0 +1,86 @@
+"""The recipe table (sb3_sbd.recipes): it covers what the configs compose, agrees with the shipped manifest, and is
+what the recipe command, the recipe script and the method runner train."""
+
+import os
+import pathlib
+import subprocess
+
+import pytest
+import yaml
+
+from sb3_sbd import methods, recipes
+from sb3_sbd.methods import TASKS, hyperparams, primitive_paths, primitive_recipe
+from sb3_sbd.primitives import read_manifest
+from sb3_sbd.recipes import DEMOS_CONFIG, RECIPES, PrimitiveRecipe, find_recipe
+from sb3_sbd.zoo import hyperparams_dir
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def test_every_primitive_the_modular_configs_name_has_a_recipe():
+    for method in ("modular", "modular-sbd"):
+        for task in TASKS:
+            for path in primitive_paths(hyperparams(method, task)):
+                found = find_recipe(path) if path.startswith("jaco/") else primitive_recipe(path)
+                assert found is not None, path
+                recipe = found if isinstance(found, PrimitiveRecipe) else found[0]
+                assert recipe.diversity_coef == (0.0 if "-div0" in path else None), path
+                if not path.startswith("jaco/"):  # logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
+                    assert pathlib.Path(path).stem == recipe.env_id
+
+
+@pytest.mark.parametrize("name", sorted(read_manifest()))
+def test_the_shipped_primitives_were_trained_by_their_recipe(name):
+    entry, recipe = read_manifest()[name], find_recipe(name)
+    assert recipe is not None
+    assert (entry["env_id"], entry["agent"], entry["env_kwargs"]) == (recipe.env_id, recipe.agent, recipe.env_kwargs)
+    assert name.endswith("-div0") is (entry["diversity_coef"] == 0.0)
+    config = yaml.safe_load((hyperparams_dir() / recipe.config).read_text())[recipe.env_id]
+    (callback,) = config["callback"]
+    assert recipe.config == DEMOS_CONFIG
+    assert callback["sb3_sbd.demonstrations.DemonstrationCallback"] == entry["demonstrations"]
+
+
+def test_every_recipe_has_its_env_in_its_config():
+    for name, recipe in RECIPES.items():
+        assert recipe.env_id in yaml.safe_load((hyperparams_dir() / recipe.config).read_text()), name
+
+
+def test_recipe_command_trains_by_the_table(monkeypatch, capsys):
+    trained: list[list[str]] = []
+    monkeypatch.setattr(recipes, "train", trained.append)
+    argv = ["train", "jaco/push-left-div0", "-f", "runs/x", "-n", "10", "--hyperparams", "gradient_steps:5"]
+    assert recipes.main(argv) == 0
+    conf = str(hyperparams_dir() / DEMOS_CONFIG)
+    expected = ["--algo", "sac_sbd", "--env", "JacoPush-v0", "-conf", conf, "--hyperparams", "diversity_coef:0.0"]
+    assert trained == [[*expected, "gradient_steps:5", "-f", "runs/x", "--seed", "0", "-n", "10"]]
+    assert capsys.readouterr().out.startswith("rl_zoo3 train --algo sac_sbd --env JacoPush-v0 -conf ")
+    assert recipes.main(["train", "ant/left"]) == 0
+    assert trained[-1][-4:] == ["-f", "logs/primitives/ant-left", "--seed", "0"], "the layout ppo.yml names"
+    assert recipes.main(["train", "jaco/fly"]) == 2
+    assert "No recipe for 'jaco/fly'" in capsys.readouterr().err
+    assert recipes.main([]) == 0
+    listing = capsys.readouterr().out
+    assert all(f"{name}[-div0]" in listing for name in RECIPES)
+
+
+def test_method_runner_trains_missing_primitives_by_the_table(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    trained: list[list[str]] = []
+    monkeypatch.setattr(methods, "zoo_train", trained.append)
+    monkeypatch.setitem(RECIPES, "ant/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
+    assert methods.main(["primitives", "modular", "AntPush-v0", "--hyperparams", "gradient_steps:5"]) == 0
+    up = trained[0]
+    assert up[:4] == ["--algo", "sac_sbd", "--env", "AntMove-v0"] and up[4:6] == ["--env-kwargs", "direction:'up'"]
+    assert up[6:9] == ["--hyperparams", "diversity_coef:0.0", "gradient_steps:5"]
+    assert up[-4:] == ["-f", "logs/primitives/ant-up-div0", "--seed", "0"]
+    assert [argv[3] for argv in trained[1:]] == ["AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0"]
+
+
+def test_recipe_script_trains_through_the_recipe_command(tmp_path):
+    """examples/train_primitives.sh asks `python -m sb3_sbd recipes train` (a name without a recipe fails there)."""
+    env = {**os.environ, "LOG": str(tmp_path), "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    script = ROOT / "examples" / "train_primitives.sh"
+    result = subprocess.run(["bash", str(script), "fly"], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert "fly failed: No recipe for 'jaco/fly'" in result.stderr
