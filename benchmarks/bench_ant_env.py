@@ -30,6 +30,7 @@ import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the ids)
 from sb3_sbd.envs.ant.scripted import ScriptedPush
+from sb3_sbd.episodes import run_episode
 
 SPEED_IDS = ("AntMove-v0", "AntPush-v0")
 EPISODE_IDS = ("AntMoveUp-v0", "AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0", "AntPush-v0")
@@ -142,16 +143,22 @@ def scripted_table(episodes: int) -> None:
     core = env.unwrapped
     for name, balance in (("open loop", 0.0), ("heading balance 2", 2.0)):
         controller = ScriptedPush(balance)
+
+        def act(_observation: np.ndarray, controller: ScriptedPush = controller) -> np.ndarray:
+            return controller(core)  # it reads the simulator state
+
         runs = []
         for seed in range(episodes):
-            env.reset(seed=seed)
-            terminated = truncated = False
-            length = 0
-            while not (terminated or truncated):
-                _, _, terminated, truncated, info = env.step(controller(core))
-                length += 1
+            episode = run_episode(env, act, seed)
+            info = episode.infos[-1]
             runs.append(
-                (info["is_success"], info["reward_fall"] < 0, *info["box_displacement"], info["box_heading_cos"], length)
+                (
+                    info["is_success"],
+                    info["reward_fall"] < 0,
+                    *info["box_displacement"],
+                    info["box_heading_cos"],
+                    episode.length,
+                )
             )
         success, fell, moved, off, heading, length = (np.array(column) for column in zip(*runs, strict=True))
         print(f"| {name} | {success.sum()}/{episodes} | {fell.sum()}/{episodes} | {moved.mean():.2f}, {moved.min():.2f}, "

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
+from sb3_sbd.episodes import run_episode
 
 TASKS = (
     ("JacoPick-v0", {}),
@@ -28,19 +29,10 @@ def random_returns(env_id: str, kwargs: dict, episodes: int, seed: int) -> tuple
     env = gym.make(env_id, **kwargs)
     terms = env.unwrapped.reward_terms
     env.action_space.seed(seed)
-    sums, lengths, successes = [], [], 0
-    for episode in range(episodes):
-        env.reset(seed=seed + episode)
-        total, steps, done, info = dict.fromkeys(terms, 0.0), 0, False, {}
-        while not done:
-            _, _, terminated, truncated, info = env.step(env.action_space.sample())
-            for name in terms:
-                total[name] += info[name]
-            steps += 1
-            done = terminated or truncated
-        sums.append(total)
-        lengths.append(steps)
-        successes += bool(info["is_success"])
+    runs = [run_episode(env, lambda _obs: env.action_space.sample(), seed + episode) for episode in range(episodes)]
+    sums = [{name: sum(info[name] for info in run.infos) for name in terms} for run in runs]
+    lengths = [run.length for run in runs]
+    successes = sum(run.success for run in runs)
     return {name: float(np.mean([s[name] for s in sums])) for name in terms}, float(np.mean(lengths)), successes / episodes
 
 

@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
+from sb3_sbd.episodes import run_episode
 
 REFERENCE = {"zero": (10, 0.037, 0.60, None), "uniform": (50, None, 0.22, 0.18)}
 
@@ -25,15 +26,13 @@ def reach_stats(policy: str, episodes: int, seed: int, arm: str = "right") -> tu
     env = gym.make("JacoPick-v0", arm=arm)
     rng = np.random.default_rng(seed)
     closest, final = [], []
+
+    def act(_observation: np.ndarray) -> np.ndarray:
+        return np.zeros(9) if policy == "zero" else rng.uniform(-1, 1, size=9)
+
     for episode in range(episodes):
-        _, info = env.reset(seed=seed + episode)
-        distances = [info["grip_distance"]]
-        done = False
-        while not done:
-            action = np.zeros(9) if policy == "zero" else rng.uniform(-1, 1, size=9)
-            _, _, terminated, truncated, info = env.step(action)
-            distances.append(info["grip_distance"])
-            done = terminated or truncated
+        run = run_episode(env, act, seed + episode)
+        distances = [run.reset_info["grip_distance"], *(info["grip_distance"] for info in run.infos)]
         closest.append(min(distances))
         final.append(distances[-1])
     return float(np.mean(closest)), float(np.mean(np.array(closest) < 0.04)), float(np.mean(final))

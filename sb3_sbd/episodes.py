@@ -33,11 +33,13 @@ class Episode:
     :param observations: the reset observation, then the observation after every step
     :param rewards: the reward of every step
     :param infos: the info of every step (the last one holds ``is_success``)
+    :param reset_info: the info of the reset
     """
 
     observations: list[np.ndarray] = field(default_factory=list)
     rewards: list[float] = field(default_factory=list)
     infos: list[dict[str, Any]] = field(default_factory=list)
+    reset_info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def length(self) -> int:
@@ -85,8 +87,8 @@ def run_episode(
     :param on_step: called with each step's info right after the step, e.g. to measure the simulator's state
     :return: the observations, rewards and infos of the episode
     """
-    observation, _ = env.reset(seed=seed)
-    episode = Episode(observations=[observation])
+    observation, reset_info = env.reset(seed=seed)
+    episode = Episode(observations=[observation], reset_info=reset_info)
     done = False
     while not done:
         observation, reward, terminated, truncated, info = env.step(policy(observation))

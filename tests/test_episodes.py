@@ -1,5 +1,6 @@
 """run_episode records an episode; predictor_policy hands a model back its state (SACSBD's z) every step."""
 
+import gymnasium as gym
 import numpy as np
 from toy_envs import PointReach
 
@@ -25,6 +26,16 @@ def test_run_episode_records_every_step():
     assert episode.episode_return == sum(episode.rewards)
     again = run_episode(PointReach(max_steps=7), lambda obs: np.zeros(2, dtype=np.float32), seed=3)
     np.testing.assert_array_equal(np.array(again.observations), np.array(episode.observations))
+
+
+def test_run_episode_keeps_the_reset_info():
+    class StartInInfo(gym.Wrapper):
+        def reset(self, **kwargs):
+            observation, _ = self.env.reset(**kwargs)
+            return observation, {"start": observation.copy()}
+
+    episode = run_episode(StartInInfo(PointReach(max_steps=3)), lambda obs: np.zeros(2, dtype=np.float32), seed=1)
+    np.testing.assert_array_equal(episode.reset_info["start"], episode.observations[0])
 
 
 def test_predictor_policy_passes_the_state_back():
