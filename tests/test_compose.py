@@ -18,6 +18,7 @@ from stable_baselines3 import PPO
 from toy_envs import PointReach
 
 import sb3_sbd
+from sb3_sbd import zoo
 from sb3_sbd.evaluation import success_curve
 from sb3_sbd.methods import primitive_recipe
 from sb3_sbd.policies.meta_policy import HybridBox, MetaPolicy
@@ -158,19 +159,27 @@ def test_zoo_config_matches_the_paper_and_the_example() -> None:
 
 
 @pytest.mark.parametrize("modular", [False, True])
-def test_rl_zoo_trains_the_meta_policy(tmp_path, toy_primitives, modular) -> None:
-    """`rl_zoo3 train --algo ppo` with the hierarchical env as env_wrapper and MetaPolicy as policy."""
+@pytest.mark.parametrize("process", ["this", pytest.param("own", marks=pytest.mark.slow)])
+def test_rl_zoo_trains_the_meta_policy(tmp_path, toy_primitives, modular, process, monkeypatch) -> None:
+    """
+    `rl_zoo3 train --algo ppo` with the hierarchical env as env_wrapper and MetaPolicy as policy: in this process
+    (sb3_sbd.zoo.train) and, slow, as the command line in a process of its own.
+    """
     reach, reach2 = toy_primitives
     params = yaml.safe_load((ROOT / "hyperparams" / ("ppo_modular.yml" if modular else "ppo.yml")).read_text())["AntPush-v0"]
     params["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"].update(
         primitives={"a": [reach, reach2], "b": [reach]}, skill_interval=2
     )
     (tmp_path / "ppo.yml").write_text(yaml.safe_dump({"TwoPointReach-v0": params}))
-    zoo = [sys.executable, "-m", "rl_zoo3.cli", "train", "--algo", "ppo", "--env", "TwoPointReach-v0"]
-    zoo += ["--gym-packages", "toy_envs", "-conf", "ppo.yml", "-n", "256", "-f", "logs", "--eval-freq", "-1"]
-    zoo += ["--hyperparams", "n_steps:128", "--seed", "0"]
-    result = subprocess.run(zoo, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr[-3000:]
+    argv = ["--algo", "ppo", "--env", "TwoPointReach-v0", "--gym-packages", "toy_envs", "-conf", "ppo.yml", "-n", "256"]
+    argv += ["-f", "logs", "--eval-freq", "-1", "--hyperparams", "n_steps:128", "--seed", "0"]
+    if process == "this":
+        monkeypatch.chdir(tmp_path)
+        zoo.train(argv)
+    else:
+        zoo_cli = [sys.executable, "-m", "rl_zoo3.cli", "train", *argv]
+        result = subprocess.run(zoo_cli, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr[-3000:]
     run_dir = tmp_path / "logs" / "ppo" / "TwoPointReach-v0_1"
     model = PPO.load(run_dir / "TwoPointReach-v0.zip", device="cpu")
     assert isinstance(model.policy, MetaPolicy)
