@@ -172,7 +172,7 @@ def test_rl_zoo_trains_the_meta_policy(tmp_path, toy_primitives, modular, proces
     )
     (tmp_path / "ppo.yml").write_text(yaml.safe_dump({"TwoPointReach-v0": params}))
     argv = ["--algo", "ppo", "--env", "TwoPointReach-v0", "--gym-packages", "toy_envs", "-conf", "ppo.yml", "-n", "256"]
-    argv += ["-f", "logs", "--eval-freq", "-1", "--hyperparams", "n_steps:128", "--seed", "0"]
+    argv += ["-f", "logs", "--eval-freq", "-1", "--hyperparams", "n_steps:128", "batch_size:128", "--seed", "0"]
     if process == "this":
         monkeypatch.chdir(tmp_path)
         zoo.train(argv)
