@@ -22,6 +22,7 @@ from stable_baselines3.common.monitor import load_results
 from stable_baselines3.common.type_aliases import PolicyPredictor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
+from sb3_sbd.latent_space import latent_state
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 
 if TYPE_CHECKING:
@@ -376,13 +377,5 @@ class PrimitivePolicy:
         if not deterministic:
             raise ValueError("A frozen primitive acts deterministically: evaluate it with deterministic=True")
         obs = np.asarray(observation, dtype=np.float32).reshape(-1, self.primitive.obs_dim)
-        n, latent_dim = obs.shape[0], self.primitive.latent_dim
-        if state is None:
-            z = np.random.standard_normal((n, latent_dim)).astype(np.float32)
-        else:
-            z = np.array(state, dtype=np.float32).reshape(n, latent_dim)
-            if episode_start is not None:
-                restart = np.asarray(episode_start, dtype=bool).reshape(-1)
-                if restart.any():
-                    z[restart] = np.random.standard_normal((int(restart.sum()), latent_dim)).astype(np.float32)
+        z = latent_state(state, episode_start, obs.shape[0], self.primitive.latent_dim)
         return self.primitive.act(obs, z), z

@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium import spaces
 from torch import nn
 
-from sb3_sbd.policies.meta_policy import HybridBox
+from sb3_sbd.latent_space import HybridBox
 
 if TYPE_CHECKING:
     from stable_baselines3 import PPO

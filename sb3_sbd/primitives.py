@@ -14,6 +14,7 @@ import torch as th
 from gymnasium import spaces
 from torch import nn
 
+from sb3_sbd.latent_space import append_latent
 from sb3_sbd.policies.discriminator import LOG_STD_MAX, LOG_STD_MIN
 from sb3_sbd.policies.normalizer import NORMALIZED_CLIP, OBS_CLIP
 from sb3_sbd.save_util import box_from_fields, read_sacsbd_metadata, read_zip_weights, readable_data
@@ -128,7 +129,7 @@ class FrozenPrimitive:
         :param z: shape (latent_dim,) or (n, latent_dim)
         :return: action(s) in the action space's bounds, shape (action_dim,) or (n, action_dim)
         """
-        x = np.concatenate([np.asarray(obs, dtype=np.float64), np.asarray(z, dtype=np.float64)], axis=-1)
+        x = append_latent(obs, z, np.float64)
         if x.shape[-1] != self.obs_dim + self.latent_dim:
             raise ValueError(
                 f"act() got obs of shape {np.shape(obs)} and z of shape {np.shape(z)}; expected "

@@ -18,7 +18,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch.nn import functional as F
 
 from sb3_sbd.buffers import LatentReplayBuffer
-from sb3_sbd.latent_space import check_conditionable, latent_observation_space
+from sb3_sbd.latent_space import append_latent, check_conditionable, latent_observation_space, latent_state, split_latent
 from sb3_sbd.policies.discriminator import Discriminator
 from sb3_sbd.policies.normalizer import EpisodeSums
 from sb3_sbd.policies.sac_policy import SACSBDPolicy
@@ -478,10 +478,6 @@ class SACSBD(SAC):
 
     # ------------------------------------------------------------------ acting
 
-    def sample_latents(self, n: int) -> np.ndarray:
-        """Draw ``n`` behavior embeddings from the prior N(0, I)."""
-        return np.random.standard_normal((n, self.latent_dim)).astype(np.float32)
-
     def predict(  # type: ignore[override]
         self,
         observation: np.ndarray,
@@ -507,7 +503,7 @@ class SACSBD(SAC):
         obs_dim = self.observation_space.shape[0]  # type: ignore[index]
         if obs.shape[-1:] == (obs_dim + self.latent_dim,) and obs.ndim in (1, 2):
             actions, _ = self.policy.predict(obs, deterministic=deterministic)
-            return actions, obs[..., obs_dim:]
+            return actions, split_latent(obs, self.latent_dim)[1]
         if obs.shape[-1:] != (obs_dim,) or obs.ndim not in (1, 2):
             raise ValueError(
                 f"Observation of shape {obs.shape} does not fit the observation space of shape ({obs_dim},) "
@@ -515,19 +511,8 @@ class SACSBD(SAC):
             )
         single = obs.ndim == 1
         batch = obs.reshape(-1, obs_dim)
-        n = batch.shape[0]
-        if state is None:
-            z = self.sample_latents(n)
-        else:
-            z = np.array(state, dtype=np.float32).reshape(-1)
-            if z.size != n * self.latent_dim:
-                raise ValueError(f"state (z) must hold {n} x latent_dim={self.latent_dim} values, got shape {np.shape(state)}")
-            z = z.reshape(n, self.latent_dim)
-            if episode_start is not None:
-                restart = np.asarray(episode_start, dtype=bool).reshape(-1)
-                if restart.any():
-                    z[restart] = self.sample_latents(int(restart.sum()))
-        actions, _ = self.policy.predict(np.concatenate([batch, z], axis=1), deterministic=deterministic)
+        z = latent_state(state, episode_start, batch.shape[0], self.latent_dim)
+        actions, _ = self.policy.predict(append_latent(batch, z), deterministic=deterministic)
         if single:
             return actions[0], z[0]
         return actions, z

@@ -12,7 +12,8 @@ from toy_envs import TwoPointReach
 
 import sb3_sbd
 from sb3_sbd.evaluation import evaluate_success
-from sb3_sbd.policies.meta_policy import HybridBox, MetaPolicy
+from sb3_sbd.latent_space import HybridBox
+from sb3_sbd.policies.meta_policy import MetaPolicy
 from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
 

@@ -1,11 +1,13 @@
-"""LatentVecEnv: z per episode, constant within it, redrawn across episodes and auto-resets."""
+"""The z helpers of sb3_sbd.latent_space, and LatentVecEnv: z per episode, constant within it, redrawn across episodes."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.env_util import make_vec_env
 
+from sb3_sbd.latent_space import agent_latent, append_latent, latent_state, sample_prior, split_latent
 from sb3_sbd.wrappers import LatentVecEnv, latent_observation_space
 
 
@@ -85,3 +87,39 @@ def test_unconditionable_observation_space():
         latent_observation_space(spaces.Discrete(3), 5)
     with pytest.raises(ValueError, match="flat Box"):
         latent_observation_space(spaces.Box(0, 1, (4, 4)), 5)
+
+
+def test_append_and_split_are_inverse_for_numpy_and_torch():
+    obs = np.arange(6, dtype=np.float64).reshape(2, 3)
+    z = np.full((2, 2), 0.5, dtype=np.float32)
+    joined = append_latent(obs, z)
+    assert joined.dtype == np.float32 and joined.shape == (2, 5)
+    assert append_latent(obs[0], z[0], np.float64).dtype == np.float64
+    for batch in (joined, th.as_tensor(joined)):
+        state, latent = split_latent(batch, 2)
+        np.testing.assert_array_equal(np.asarray(state), obs)
+        np.testing.assert_array_equal(np.asarray(latent), z)
+
+
+def test_agent_latent_is_each_agents_block():
+    z = np.arange(6)
+    assert [z[agent_latent(i, 3)].tolist() for i in range(2)] == [[0, 1, 2], [3, 4, 5]]
+
+
+def test_latent_state_keeps_given_z_and_draws_where_an_episode_starts():
+    np.random.seed(0)
+    drawn = latent_state(None, None, 3, 2)
+    np.random.seed(0)  # drawn with NumPy's global generator, as predict draws
+    np.testing.assert_array_equal(drawn, sample_prior(3, 2))
+    kept = latent_state(drawn, np.array([False, True, False]), 3, 2)
+    np.testing.assert_array_equal(kept[[0, 2]], drawn[[0, 2]])
+    assert not np.allclose(kept[1], drawn[1]) and kept is not drawn
+    with pytest.raises(ValueError, match="must hold 3 x latent_dim=2"):
+        latent_state(np.zeros(4), None, 3, 2)
+
+
+def test_sample_prior_with_a_generator_is_reproducible():
+    a = sample_prior(4, 3, np.random.default_rng(5))
+    b = sample_prior(4, 3, np.random.default_rng(5))
+    assert a.dtype == np.float32 and a.shape == (4, 3)
+    np.testing.assert_array_equal(a, b)

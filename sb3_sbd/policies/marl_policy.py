@@ -30,6 +30,7 @@ from stable_baselines3.sac.policies import Actor, SACPolicy
 from torch import nn
 
 from sb3_sbd.envs.agents import AgentLayout, check_layout, get_agents
+from sb3_sbd.latent_space import agent_latent
 from sb3_sbd.policies.discriminator import Discriminator, clamp_log_prob, prior_log_prob
 from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH, SACSBDPolicy
 
@@ -265,9 +266,8 @@ class MultiAgentDiscriminator(nn.Module):
         )
 
     def _per_agent(self, states: th.Tensor, z: th.Tensor) -> Iterator[tuple[Discriminator, th.Tensor, th.Tensor]]:
-        d = self.agent_latent_dim
         for i, (discriminator, extractor) in enumerate(zip(self.discriminators, self.extractors, strict=True)):
-            yield cast(Discriminator, discriminator), extractor(states), z[..., i * d : (i + 1) * d]
+            yield cast(Discriminator, discriminator), extractor(states), z[..., agent_latent(i, self.agent_latent_dim)]
 
     def log_prob(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
         """Sum over agents of log q_phi_i(z_i | s_i)."""
@@ -279,9 +279,9 @@ class MultiAgentDiscriminator(nn.Module):
 
     def clamped_prior_log_prob(self, z: th.Tensor) -> th.Tensor:
         """Sum over agents of each agent's clamped log p(z_i)."""
-        d = self.agent_latent_dim
         return sum(  # type: ignore[return-value]
-            clamp_log_prob(prior_log_prob(z[..., i * d : (i + 1) * d])) for i in range(len(self.discriminators))
+            clamp_log_prob(prior_log_prob(z[..., agent_latent(i, self.agent_latent_dim)]))
+            for i in range(len(self.discriminators))
         )
 
     def bonus(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
@@ -331,11 +331,11 @@ class MARLSBDPolicy(MARLPolicy, SACSBDPolicy):
     def actor_agents(self) -> tuple[AgentLayout, ...]:
         """Agent i reads its own sub-observation and its own z_i, which follows the env observation."""
         start = self.env_observation_space.shape[0]  # type: ignore[index]
-        d = self.agent_latent_dim
+        latent_indices = start + np.arange(self.latent_dim)
         return tuple(
             AgentLayout(
                 agent.name,
-                np.concatenate([agent.obs_indices, np.arange(start + i * d, start + (i + 1) * d)]),
+                np.concatenate([agent.obs_indices, latent_indices[agent_latent(i, self.agent_latent_dim)]]),
                 agent.action_indices,
             )
             for i, agent in enumerate(self.agents)

@@ -16,7 +16,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution, sum_independent_dims
@@ -25,87 +24,10 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 from torch.distributions import Categorical, Normal
 
+from sb3_sbd.latent_space import HybridBox
+
 #: The paper's meta policy: an MLP with three hidden layers of 64 units (ReLU), for the actor and the critic.
 META_NET_ARCH: dict[str, list[int]] = {"pi": [64, 64, 64], "vf": [64, 64, 64]}
-
-
-class HybridBox(spaces.Box):
-    """
-    A flat Box holding one skill index per agent followed by one behavior embedding per agent.
-
-    Entry ``i < n_agents`` is agent i's skill index, bounded to ``[0, skill_counts[i] - 1]`` (a float: PPO samples
-    and stores it as one); the remaining ``n_agents * latent_dim`` entries are the embeddings, agent by agent,
-    bounded to ``[-latent_bound, latent_bound]``.
-
-    :param skill_counts: number of skills of each agent (m_1, ..., m_N)
-    :param latent_dim: size of each agent's behavior embedding
-    :param latent_bound: bound of every embedding entry
-    :param seed: seed of the space's sampler
-    """
-
-    def __init__(
-        self, skill_counts: Sequence[int], latent_dim: int, latent_bound: float = 3.0, seed: int | None = None
-    ) -> None:
-        counts = tuple(int(count) for count in skill_counts)
-        if len(counts) == 0 or min(counts) < 1:
-            raise ValueError(f"Every agent needs at least one skill, got skill counts {counts}")
-        if latent_dim < 1:
-            raise ValueError(f"latent_dim must be a positive integer, got {latent_dim}")
-        if not np.isfinite(latent_bound) or latent_bound <= 0:
-            raise ValueError(f"latent_bound must be a finite positive number, got {latent_bound}")
-        n_latent = len(counts) * latent_dim
-        low = np.concatenate([np.zeros(len(counts)), np.full(n_latent, -latent_bound)]).astype(np.float32)
-        high = np.concatenate([np.asarray(counts) - 1.0, np.full(n_latent, latent_bound)]).astype(np.float32)
-        super().__init__(low=low, high=high, dtype=np.float32, seed=seed)
-        self.skill_counts = counts
-        self.latent_dim = int(latent_dim)
-        self.latent_bound = float(latent_bound)
-        self._max_skill = np.asarray(counts, dtype=np.int64) - 1
-
-    @property
-    def n_agents(self) -> int:
-        return len(self.skill_counts)
-
-    def split(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Skill indices (rounded and clipped to each agent's range) and embeddings (clipped to the bound) of a flat
-        action.
-
-        :param action: flat action(s), shape ``(..., n_agents * (1 + latent_dim))``
-        :return: skills of shape ``(..., n_agents)`` (int64) and embeddings of shape ``(..., n_agents, latent_dim)``
-        """
-        action = np.asarray(action, dtype=np.float32)
-        if action.shape[-1] != self.shape[0]:
-            raise ValueError(f"A hybrid action has {self.shape[0]} entries, got shape {action.shape}")
-        # np.minimum / np.maximum rather than np.clip: this runs at every meta step, and np.clip costs more
-        skills = np.minimum(np.maximum(np.rint(action[..., : self.n_agents]).astype(np.int64), 0), self._max_skill)
-        latents = np.minimum(np.maximum(action[..., self.n_agents :], -self.latent_bound), self.latent_bound)
-        return skills, latents.reshape(*action.shape[:-1], self.n_agents, self.latent_dim)
-
-    def join(self, skills: np.ndarray, latents: np.ndarray) -> np.ndarray:
-        """
-        The flat action of skill indices ``(..., n_agents)`` and embeddings ``(..., n_agents, latent_dim)``.
-
-        :param skills: skill index of every agent
-        :param latents: behavior embedding of every agent
-        """
-        skills = np.asarray(skills, dtype=np.float32)
-        latents = np.asarray(latents, dtype=np.float32)
-        flat = latents.reshape(*latents.shape[:-2], self.n_agents * self.latent_dim)
-        return np.concatenate([skills, flat], axis=-1)
-
-    def sample(self, mask: None = None, probability: None = None) -> np.ndarray:
-        """A uniformly drawn skill per agent and embeddings drawn from the prior N(0, I), clipped to the bound."""
-        if mask is not None or probability is not None:
-            raise ValueError("HybridBox.sample() takes no mask or probability")
-        skills = self.np_random.integers(self.skill_counts)
-        latents = np.clip(
-            self.np_random.standard_normal((self.n_agents, self.latent_dim)), -self.latent_bound, self.latent_bound
-        )
-        return self.join(skills, latents)
-
-    def __repr__(self) -> str:
-        return f"HybridBox(skill_counts={self.skill_counts}, latent_dim={self.latent_dim}, latent_bound={self.latent_bound})"
 
 
 class HybridDistribution(DiagGaussianDistribution):

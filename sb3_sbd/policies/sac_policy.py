@@ -10,7 +10,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 
-from sb3_sbd.latent_space import check_conditionable, latent_observation_space
+from sb3_sbd.latent_space import check_conditionable, latent_observation_space, split_latent
 from sb3_sbd.policies.discriminator import Discriminator
 from sb3_sbd.policies.normalizer import ObservationNormalizer
 
@@ -130,7 +130,7 @@ class SACSBDPolicy(SACPolicy):
         """
         if normalized is None:
             normalized = self.normalize(observations)
-        return normalized[..., : -self.latent_dim], observations[..., -self.latent_dim :]
+        return split_latent(normalized, self.latent_dim)[0], split_latent(observations, self.latent_dim)[1]
 
     def diversity_bonus(self, observations: th.Tensor, coef: float) -> th.Tensor:
         """

@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_sbd.envs.agents import get_agents, get_meta_obs_indices
-from sb3_sbd.policies.meta_policy import HybridBox
+from sb3_sbd.latent_space import HybridBox
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 
 if TYPE_CHECKING:
@@ -248,7 +248,7 @@ def _skill_indices(skill: Any, n_agents: int) -> list[int]:
 class FlatHybridAction(gym.ActionWrapper):
     """
     Presents the ``Dict(skill, z)`` action space of :class:`HierarchicalSkillEnv` (``behavior=True``) to stock
-    Stable-Baselines3 as a flat :class:`~sb3_sbd.policies.meta_policy.HybridBox`: the skill index of each agent
+    Stable-Baselines3 as a flat :class:`~sb3_sbd.latent_space.HybridBox`: the skill index of each agent
     (a float, rounded and clipped here; NaN or infinite entries are refused), then each agent's behavior embedding.
     Use it with :class:`~sb3_sbd.policies.meta_policy.MetaPolicy`, whose distribution is categorical on the skill
     entries and Gaussian on the rest (Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior

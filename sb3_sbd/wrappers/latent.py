@@ -8,7 +8,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sb3_sbd.latent_space import latent_observation_space
+from sb3_sbd.latent_space import append_latent, append_latent_to_terminals, latent_observation_space, sample_prior
 
 
 class LatentVecEnv(VecEnvWrapper):
@@ -41,34 +41,39 @@ class LatentVecEnv(VecEnvWrapper):
         """Continue the z sequence from a state of :meth:`get_rng_state`."""
         self._rng.bit_generator.state = state
 
-    def _draw(self, n: int) -> np.ndarray:
-        return self._rng.standard_normal((n, self.latent_dim)).astype(np.float32)
-
-    def _with_latents(self, obs: np.ndarray) -> np.ndarray:
-        return np.concatenate([obs.astype(np.float32, copy=False), self.latents], axis=-1)
-
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
-        _check_finite(obs, "observation", "reset()")  # type: ignore[arg-type]
-        self.latents = self._draw(self.num_envs)
-        return self._with_latents(obs)  # type: ignore[arg-type]
+        check_finite(obs, "observation", "reset()")  # type: ignore[arg-type]
+        self.latents = sample_prior(self.num_envs, self.latent_dim, self._rng)
+        return append_latent(obs, self.latents)  # type: ignore[arg-type]
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
-        _check_finite(obs, "observation", "step()")  # type: ignore[arg-type]
-        _check_finite(rewards, "reward", "step()")
-        for i in np.flatnonzero(dones):
-            terminal = infos[i].get("terminal_observation")
-            if terminal is not None:
-                if not np.isfinite(terminal).all():
-                    raise ValueError(f"The environment returned a NaN or infinite terminal observation (env index [{i}])")
-                infos[i]["terminal_observation"] = np.concatenate([terminal.astype(np.float32), self.latents[i]])
+        check_step(obs, rewards, dones, infos)  # type: ignore[arg-type]
+        append_latent_to_terminals(infos, dones, self.latents)
         if dones.any():
-            self.latents[dones] = self._draw(int(dones.sum()))
-        return self._with_latents(obs), rewards, dones, infos  # type: ignore[arg-type]
+            self.latents[dones] = sample_prior(int(dones.sum()), self.latent_dim, self._rng)
+        return append_latent(obs, self.latents), rewards, dones, infos  # type: ignore[arg-type]
 
 
-def _check_finite(values: np.ndarray, what: str, where: str) -> None:
+def check_step(obs: np.ndarray, rewards: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
+    """Refuse a VecEnv step whose observation, reward or terminal observation holds NaN or infinite values."""
+    check_finite(obs, "observation", "step()")
+    check_finite(rewards, "reward", "step()")
+    for i in np.flatnonzero(dones):
+        terminal = infos[i].get("terminal_observation")
+        if terminal is not None and not np.isfinite(terminal).all():
+            raise ValueError(f"The environment returned a NaN or infinite terminal observation (env index [{i}])")
+
+
+def check_finite(values: np.ndarray, what: str, where: str) -> None:
+    """
+    Refuse a batch of env outputs that holds NaN or infinite values, naming the envs that produced them.
+
+    :param values: observations or rewards, one row per env
+    :param what: what they are (``"observation"``, ``"reward"``)
+    :param where: the call that returned them (``"reset()"``, ``"step()"``)
+    """
     if not np.isfinite(values).all():
         bad = sorted({int(i) for i in np.argwhere(~np.isfinite(values))[:, 0]})
         raise ValueError(f"The environment returned a NaN or infinite {what} from {where} (env index {bad})")
