@@ -15,7 +15,7 @@ from gymnasium import spaces
 from torch import nn
 
 from sb3_sbd.latent_space import append_latent
-from sb3_sbd.policies.discriminator import LOG_STD_MAX, LOG_STD_MIN
+from sb3_sbd.policies.discriminator import gaussian_log_prob, gaussian_parameters
 from sb3_sbd.policies.normalizer import NORMALIZED_CLIP, OBS_CLIP
 from sb3_sbd.save_util import box_from_fields, read_sacsbd_metadata, read_zip_weights, readable_data
 
@@ -144,7 +144,7 @@ class FrozenPrimitive:
         return (self._low + (squashed + 1.0) * self._half_range).astype(np.float32)
 
     def discriminator_log_prob(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """log q_phi(z | s) of the shipped discriminator, summed over z (as ``Discriminator.log_prob``)."""
+        """log q_phi(z | s) of the shipped discriminator, summed over z (its layers in NumPy, then the policy's density)."""
         if self.discriminator is None:
             raise ValueError("This primitive was frozen without its discriminator")
         x = np.asarray(obs, dtype=np.float64)
@@ -153,10 +153,8 @@ class FrozenPrimitive:
         for w, b in self.discriminator[:-1]:
             x = self._act_fn(x @ w.T + b)
         w, b = self.discriminator[-1]
-        mean, log_std = np.split(x @ w.T + b, 2, axis=-1)
-        log_std = np.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)
-        log_density = -0.5 * ((np.asarray(z) - mean) / np.exp(log_std)) ** 2 - log_std - 0.5 * np.log(2 * np.pi)
-        return log_density.sum(axis=-1)
+        mean, log_std = gaussian_parameters(th.from_numpy(x @ w.T + b))
+        return gaussian_log_prob(th.from_numpy(np.array(z, dtype=np.float64)), mean, log_std).numpy()
 
     # ---------------------------------------------------------------- construction
 

@@ -1,5 +1,7 @@
 """The diversity bonus and the discriminator that gives it."""
 
+import math
+
 import numpy as np
 import pytest
 import torch as th
@@ -8,6 +10,7 @@ from torch.distributions import Independent, Normal
 
 from sb3_sbd import SACSBD
 from sb3_sbd.policies import Discriminator
+from sb3_sbd.policies.discriminator import gaussian_log_prob, gaussian_parameters, prior_log_prob
 
 
 def hand_bonus(disc: Discriminator, states: th.Tensor, z: th.Tensor, coef: float) -> th.Tensor:
@@ -23,6 +26,25 @@ def test_bonus_matches_hand_computation():
     states, z = th.randn(64, 3), th.randn(64, 5)
     got = 0.1 * disc.bonus(states, z)
     np.testing.assert_allclose(got.detach().numpy(), hand_bonus(disc, states, z, 0.1).detach().numpy(), rtol=1e-5, atol=1e-6)
+
+
+def test_log_densities_equal_the_formulas_they_replace():
+    """Within 1e-6 of the closed forms written before they had one home (torch prior, torch q_phi, NumPy q_phi)."""
+    gen = th.Generator().manual_seed(0)
+    z = 3 * th.randn(256, 5, generator=gen)
+    mean, log_std = gaussian_parameters(th.randn(256, 10, generator=gen) * 6)
+    old_prior = -0.5 * (z.pow(2) + math.log(2 * math.pi)).sum(dim=-1)
+    th.testing.assert_close(prior_log_prob(z), old_prior, rtol=1e-6, atol=1e-6)
+    th.testing.assert_close(
+        prior_log_prob(z), Independent(Normal(th.zeros(5), th.ones(5)), 1).log_prob(z), rtol=1e-6, atol=1e-6
+    )
+    got = gaussian_log_prob(z, mean, log_std)
+    th.testing.assert_close(got, Independent(Normal(mean, log_std.exp()), 1).log_prob(z), rtol=1e-6, atol=1e-6)
+    z64, mean64, log_std64 = (t.double().numpy() for t in (z, mean, log_std))
+    old_numpy = (-0.5 * ((z64 - mean64) / np.exp(log_std64)) ** 2 - log_std64 - 0.5 * np.log(2 * np.pi)).sum(axis=-1)
+    np.testing.assert_allclose(gaussian_log_prob(*map(th.from_numpy, (z64, mean64, log_std64))).numpy(), old_numpy, rtol=1e-12)
+    np.testing.assert_allclose(got.double().numpy(), old_numpy, rtol=1e-6)
+    assert log_std.min() == -10.0 and log_std.max() == 2.0, "the clamp of the reference's log-std bounds"
 
 
 def test_policy_bonus_reads_the_normalised_state_and_the_raw_z():

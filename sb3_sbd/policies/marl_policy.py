@@ -16,7 +16,7 @@ Both fit in an RL Zoo yml: ``policy_kwargs: "dict(agents='JacoPickPushPlace-v0')
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, TypeAlias, cast
 
 import gymnasium as gym
@@ -31,7 +31,7 @@ from torch import nn
 
 from sb3_sbd.envs.agents import AgentLayout, check_layout, get_agents
 from sb3_sbd.latent_space import agent_latent
-from sb3_sbd.policies.discriminator import Discriminator, clamp_log_prob, prior_log_prob
+from sb3_sbd.policies.discriminator import MultiAgentDiscriminator
 from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH, SACSBDPolicy
 
 AgentsSpec: TypeAlias = str | Sequence[AgentLayout | Mapping[str, Any]]
@@ -230,63 +230,6 @@ class MARLPolicy(SACPolicy):
         data = super()._get_constructor_parameters()
         data.update(agents=layout_as_dicts(self.agents))
         return data
-
-
-class MultiAgentDiscriminator(nn.Module):
-    """
-    One discriminator q_phi_i(z_i | s_i) per agent, on the agent's own sub-observation and its own behavior
-    embedding; log-probabilities and diversity bonuses are summed over the agents. It has the interface of
-    :class:`~sb3_sbd.policies.discriminator.Discriminator` on the joint observation and the agents' embeddings
-    concatenated, so SACSBD's discriminator training and diversity bonus use it unchanged.
-
-    :param agents: the agent layout (indices into the env observation, without z)
-    :param state_dim: size of the env observation
-    :param agent_latent_dim: size of each agent's behavior embedding
-    :param net_arch: hidden layers of every agent's discriminator
-    :param activation_fn: activation function
-    """
-
-    def __init__(
-        self,
-        agents: Sequence[AgentLayout],
-        state_dim: int,
-        agent_latent_dim: int,
-        net_arch: Sequence[int] = (64, 64),
-        activation_fn: type[nn.Module] = nn.ReLU,
-    ) -> None:
-        super().__init__()
-        self.state_dim = state_dim
-        self.agent_latent_dim = agent_latent_dim
-        self.latent_dim = len(agents) * agent_latent_dim
-        self.discriminators = nn.ModuleList(
-            Discriminator(agent.obs_dim, agent_latent_dim, tuple(net_arch), activation_fn) for agent in agents
-        )
-        self.extractors = nn.ModuleList(
-            AgentObservation(spaces.Box(-np.inf, np.inf, (state_dim,)), a.obs_indices) for a in agents
-        )
-
-    def _per_agent(self, states: th.Tensor, z: th.Tensor) -> Iterator[tuple[Discriminator, th.Tensor, th.Tensor]]:
-        for i, (discriminator, extractor) in enumerate(zip(self.discriminators, self.extractors, strict=True)):
-            yield cast(Discriminator, discriminator), extractor(states), z[..., agent_latent(i, self.agent_latent_dim)]
-
-    def log_prob(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
-        """Sum over agents of log q_phi_i(z_i | s_i)."""
-        return th.stack([d.log_prob(s, agent_z) for d, s, agent_z in self._per_agent(states, z)]).sum(dim=0)
-
-    def clamped_log_prob(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
-        """Sum over agents of each agent's clamped log q_phi_i(z_i | s_i)."""
-        return th.stack([d.clamped_log_prob(s, agent_z) for d, s, agent_z in self._per_agent(states, z)]).sum(dim=0)
-
-    def clamped_prior_log_prob(self, z: th.Tensor) -> th.Tensor:
-        """Sum over agents of each agent's clamped log p(z_i)."""
-        return sum(  # type: ignore[return-value]
-            clamp_log_prob(prior_log_prob(z[..., agent_latent(i, self.agent_latent_dim)]))
-            for i in range(len(self.discriminators))
-        )
-
-    def bonus(self, states: th.Tensor, z: th.Tensor) -> th.Tensor:
-        """Sum over agents of each agent's diversity bonus (before its coefficient)."""
-        return self.clamped_log_prob(states, z) - self.clamped_prior_log_prob(z)
 
 
 class MARLSBDPolicy(MARLPolicy, SACSBDPolicy):
