@@ -7,11 +7,11 @@ choose_gl_backend()  # before the envs import mujoco, which reads MUJOCO_GL once
 from sb3_sbd.envs import register_envs
 from sb3_sbd.evaluation import evaluate_success
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy, save_meta_policy
-from sb3_sbd.joint import JointSBD
 from sb3_sbd.policies import MetaPolicy
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 from sb3_sbd.sac_sbd import SACSBD
 from sb3_sbd.shipped import load_primitive, shipped_primitives
+from sb3_sbd.two_level import JointSBD
 from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
 register_envs()

@@ -18,10 +18,10 @@ from types import ModuleType
 from typing import Any
 
 from sb3_sbd import checkpoints
-from sb3_sbd.joint import JointSBD
 from sb3_sbd.sac_sbd import SACSBD
 from sb3_sbd.safe_yaml import load_yaml
 from sb3_sbd.save_util import training_progress
+from sb3_sbd.two_level import JointSBD
 
 #: Algorithms sb3-sbd adds to RL Zoo, by the name ``--algo`` takes.
 ZOO_ALGOS = {"sac_sbd": SACSBD, "joint_sbd": JointSBD}

@@ -14,14 +14,15 @@ import numpy as np
 import pytest
 import torch as th
 from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.vec_env import DummyVecEnv
 from toy_envs import TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, methods, shipped
 from sb3_sbd.envs import get_meta_obs_indices
-from sb3_sbd.joint import JointSBD
 from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
 from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH
+from sb3_sbd.two_level import JointSBD
 
 TOY = "TwoPointReach-v0"
 LAYOUT = [{"name": a.name, "obs_indices": a.obs_indices, "action_indices": a.action_indices} for a in TwoPointReach().agents]
@@ -199,6 +200,64 @@ def test_joint_predict_uses_meta_mean_and_keeps_z_for_t_low(tmp_path: pathlib.Pa
     model.save(tmp_path / "joint.zip")
     loaded = JointSBD.load(tmp_path / "joint.zip")
     np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], action, rtol=1e-6)
+
+
+def test_joint_trains_the_meta_policy_every_n_steps_meta_steps_from_its_own_rollout_loop() -> None:
+    env = RewardRecorder(TwoPointReach())  # episodes of 20 steps: 7 meta steps of 3, 3, 3, 3, 3, 3, 2 env steps
+    model = joint(env=env, skill_interval=3, meta_kwargs={"n_steps": 5, "batch_size": 5, "n_epochs": 1})
+    assert isinstance(model.env, DummyVecEnv), "no wrapper: the algorithm runs the meta level"
+    at, train = [], model.meta.train
+
+    def spy() -> None:
+        at.append((len(env.rewards), model.meta.num_timesteps))
+        train()
+
+    model.meta.train = spy
+    model.learn(100)
+
+    def end_of_meta_step(m: int) -> int:  # the env step at which meta step m (from 1) ends
+        episode, j = divmod(m - 1, 7)
+        return 20 * episode + min(3 * (j + 1), 20)
+
+    assert model.meta.num_timesteps == 35
+    assert at == [(end_of_meta_step(m), m) for m in range(5, 36, 5)], "one PPO update per 5 meta steps, when they end"
+    assert model.meta.rollout_buffer.pos == 0, "the buffer is emptied after each update"
+
+
+def test_joint_save_load_round_trips_both_levels(tmp_path: pathlib.Path) -> None:
+    model = joint("MARLSBDPolicy", 4, skill_interval=2)
+    model.learn(60)
+    model.save(tmp_path / "joint.zip")
+    loaded = JointSBD.load(tmp_path / "joint.zip")
+    assert (loaded.skill_interval, loaded.latent_dim, loaded.meta_kwargs) == (2, 4, model.meta_kwargs)
+    for name in ("policy", "meta.policy"):
+        saved, restored = model.get_parameters()[name], loaded.get_parameters()[name]
+        assert saved.keys() == restored.keys()
+        for key in saved:
+            th.testing.assert_close(restored[key], saved[key], rtol=0, atol=0)
+    adam = loaded.meta.policy.optimizer.state_dict()["state"]
+    assert adam and all(
+        th.equal(adam[i]["exp_avg"], v["exp_avg"]) for i, v in model.meta.policy.optimizer.state_dict()["state"].items()
+    )
+    obs = np.random.default_rng(4).uniform(-1, 1, (5, 2, 8)).astype(np.float32)
+    state = restored_state = None
+    for batch in obs:  # both levels: z chosen at the start and every 2 calls, actions on it
+        action, state = model.predict(batch, state=state, deterministic=True)
+        restored_action, restored_state = loaded.predict(batch, state=restored_state, deterministic=True)
+        np.testing.assert_array_equal(restored_action, action)
+        np.testing.assert_array_equal(restored_state, state)
+
+
+@pytest.mark.parametrize(("poison", "problem"), [("mean", "its parameters hold NaN"), ("std", "it sampled z")])
+def test_joint_refuses_a_non_finite_meta_z(poison: str, problem: str) -> None:
+    model = joint()
+    with th.no_grad():
+        if poison == "mean":
+            model.meta.policy.action_net.bias.fill_(float("nan"))
+        else:
+            model.meta.policy.log_std.fill_(float("inf"))
+    with pytest.raises(ValueError, match=f"finite behavior embedding z at meta step 0: {problem}"):
+        model.learn(10)
 
 
 def test_joint_refuses_several_envs() -> None:
