@@ -13,7 +13,7 @@ from stable_baselines3.common.monitor import Monitor
 import sb3_sbd
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.primitives import shipped
-from sb3_sbd.primitives.ship import ship
+from sb3_sbd.primitives.ship import effective_env_kwargs, ship
 
 
 @pytest.fixture
@@ -32,8 +32,13 @@ def zoo_run(tmp_path):
 
 def test_ship_writes_file_and_manifest(zoo_run, tmp_path, monkeypatch):
     out = tmp_path / "primitives"
-    entry = ship(zoo_run, "jaco/pick-right", episodes=2, seed=0, out_dir=out)
+    entry = ship(zoo_run, "jaco/pick-right", episodes=2, seed=0, out_dir=out, also_on=[{"arm": "left"}])
     assert entry["env_id"] == "JacoPick-v0" and entry["diversity_coef"] == 0.01 and entry["seed"] == 3
+    (left,) = entry["also_evaluated"]
+    assert left["env_kwargs"] == {"arm": "left"} and left["eval_episodes"] == 2
+    probe = entry["diversity"]
+    assert probe["latents"] == 5 and probe["start_seeds"] == [100, 101, 102, 103, 104]
+    assert probe["hand_across_z_m"] > 0 and probe["object_across_starts_m"] > 0  # the blocks start apart
     assert entry["steps"] == 150 and entry["eval_episodes"] == 2 and 0.0 <= entry["success_rate"] <= 1.0
     assert entry["training_time_s"] > 0
     assert json.loads((out / "manifest.json").read_text())["jaco/pick-right"] == entry
@@ -51,6 +56,16 @@ def test_ship_writes_file_and_manifest(zoo_run, tmp_path, monkeypatch):
         shipped.load_primitive("jaco/pick-right")
     with pytest.raises(KeyError, match="No shipped primitive"):
         shipped.load_primitive("jaco/fly")
+
+
+def test_ship_records_the_env_kwargs_the_run_trained_with(zoo_run, tmp_path):
+    # RL Zoo saves a yml entry's env_kwargs (after --env-kwargs replaced them) in config.yml, not in args.yml
+    config = OrderedDict([("env_kwargs", {"stability_xy_coef": 0.0})])
+    (zoo_run / "JacoPick-v0" / "config.yml").write_text(yaml.dump(config))
+    entry = ship(zoo_run, "jaco/x", episodes=1, seed=0, out_dir=tmp_path)
+    assert entry["env_kwargs"] == {"stability_xy_coef": 0.0}
+    assert effective_env_kwargs({"env_kwargs": {"arm": "right"}}, {}) == {"arm": "right"}
+    assert effective_env_kwargs({"env_kwargs": None}, {"env_kwargs": None}) == {}
 
 
 def test_ship_a_checkpoint_and_record_the_demonstrations(zoo_run, tmp_path):

@@ -26,8 +26,9 @@ import pandas as pd
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
+from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, rollouts, sample_latents
 from sb3_sbd.envs.agents import get_agents
-from sb3_sbd.evaluation import PrimitivePolicy, evaluate_success
+from sb3_sbd.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
 from sb3_sbd.primitives.frozen import FrozenPrimitive
 from sb3_sbd.primitives.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
 from sb3_sbd.recipes import check_run
@@ -35,6 +36,8 @@ from sb3_sbd.save_util import read_zip_json
 from sb3_sbd.zoo import read_run
 
 VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy")
+#: the diversity probe of the manifest: this many z values from each of this many start states
+DIVERSITY_LATENTS, DIVERSITY_STARTS = 5, 5
 
 
 def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str, Any]:
@@ -52,13 +55,23 @@ def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str,
     seconds = float(pd.read_csv(monitors[0], skiprows=1)["t"].iloc[-1]) if monitors else None
     return {
         "env_id": run.env_id,
-        "env_kwargs": run.args.get("env_kwargs") or {},
+        "env_kwargs": effective_env_kwargs(run.args, run.config),
         "seed": run.args.get("seed"),
         "model": run.model,
         "seconds": seconds,
         "demonstrations": _demonstrations(run.config),
         "learning_rate": run.config.get("learning_rate"),
     }
+
+
+def effective_env_kwargs(args: dict[str, Any], config: dict[str, Any]) -> dict[str, Any]:
+    """
+    The env arguments a run trained with: RL Zoo replaces a yml entry's ``env_kwargs`` by ``--env-kwargs`` and saves
+    the result in config.yml, while args.yml holds only the command line's.
+    """
+    if "env_kwargs" in config:
+        return dict(config["env_kwargs"] or {})
+    return dict(args.get("env_kwargs") or {})
 
 
 def _demonstrations(config: dict[str, Any]) -> dict[str, Any] | None:
@@ -76,8 +89,19 @@ def ship(
     seed: int,
     out_dir: pathlib.Path | None = None,
     checkpoint: str | None = None,
+    also_on: Sequence[dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """Evaluate the run's final model (or ``checkpoint``), write the primitive file and its manifest entry; return it."""
+    """
+    Evaluate the run's final model (or ``checkpoint``), write the primitive file and its manifest entry; return it.
+
+    :param run_dir: the RL Zoo run folder
+    :param name: the primitive's name, e.g. ``jaco/pick-right``
+    :param episodes: deterministic evaluation episodes
+    :param seed: seed of the evaluation env, of the z draws and of the diversity probe
+    :param out_dir: folder of primitives and manifest (default: the package's)
+    :param checkpoint: a model file of the run to ship instead of its final one
+    :param also_on: env arguments to evaluate it with as well, each over ``episodes`` (e.g. ``{"arm": "left"}``)
+    """
     out_dir = out_dir or PRIMITIVES_DIR
     facts = run_facts(run_dir, checkpoint)
     primitive = FrozenPrimitive.load(facts["model"])
@@ -88,10 +112,12 @@ def ship(
     if len(agents) == 1:  # the agent it was trained for: HierarchicalSkillEnv refuses it on the env's other agents
         primitive.metadata["agent"] = agents[0].name
     check_run(name, facts["env_id"], primitive.metadata.get("agent"), primitive.metadata["diversity_coef"])
-    env.reset(seed=seed)
-    np.random.seed(seed)  # the z of each episode comes from NumPy's global generator, as SACSBD.predict draws it
-    policy = PrimitivePolicy(primitive)
-    result = evaluate_success(policy, env, n_eval_episodes=episodes, deterministic=True)  # type: ignore[arg-type]
+    result = _success(primitive, env, episodes, seed)
+    also = []
+    for kwargs in also_on or []:  # e.g. arm=left: a right-arm primitive serving the left arm
+        other = {**facts["env_kwargs"], **kwargs}
+        other_result = _success(primitive, Monitor(gym.make(facts["env_id"], **other)), episodes, seed)
+        also.append({"env_kwargs": other, "success_rate": other_result.mean, "eval_episodes": other_result.n_episodes})
     path = out_dir / f"{name}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     primitive.save(path)
@@ -113,6 +139,8 @@ def ship(
         "success_std": result.std,
         "eval_episodes": result.n_episodes,
         "eval": "deterministic actions, z ~ N(0, I) per episode, env seeded with --seed",
+        "also_evaluated": also,
+        "diversity": _diversity(primitive, gym.make(facts["env_id"], **facts["env_kwargs"]), seed),
         "versions": {"sb3-sbd": sb3_sbd.__version__, **{p: importlib.metadata.version(p) for p in VERSIONED}},
     }
     manifest_path = out_dir / MANIFEST.name
@@ -120,6 +148,34 @@ def ship(
     manifest[name] = entry
     manifest_path.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
     return entry
+
+
+def _success(primitive: FrozenPrimitive, env: gym.Env, episodes: int, seed: int) -> SuccessRate:
+    """Success over deterministic episodes, the env and NumPy's global generator (each episode's z) seeded."""
+    env.reset(seed=seed)
+    np.random.seed(seed)  # the z of each episode comes from NumPy's global generator, as SACSBD.predict draws it
+    policy = PrimitivePolicy(primitive)
+    return evaluate_success(policy, env, n_eval_episodes=episodes, deterministic=True)  # type: ignore[arg-type]
+
+
+def _diversity(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[str, Any] | None:
+    """
+    Spread of the final hand and object positions across 5 z (from N(0, I)) at each of 5 start states, and across
+    the starts for each z (:mod:`sb3_sbd.diversity`); None for an env other than the Jaco tasks.
+    """
+    if not (env.spec and env.spec.id.startswith("Jaco")):
+        return None
+    starts = [seed + 100 + i for i in range(DIVERSITY_STARTS)]
+    result = rollouts(primitive, env, sample_latents(DIVERSITY_LATENTS, primitive.latent_dim, seed), starts)
+    return {
+        "latents": DIVERSITY_LATENTS,
+        "start_seeds": starts,
+        "hand_across_z_m": result.spread_across_latents(JACO_HAND),
+        "object_across_z_m": result.spread_across_latents(JACO_OBJECT),
+        "hand_across_starts_m": result.spread_across_starts(JACO_HAND),
+        "object_across_starts_m": result.spread_across_starts(JACO_OBJECT),
+        "success_rate": float(result.successes.mean()),
+    }
 
 
 def _initial_learning_rate(configured: Any, model: pathlib.Path) -> float | None:
@@ -148,10 +204,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env and of the z draws")
     parser.add_argument("--checkpoint", help="a model file of the run to ship instead of the final one")
     parser.add_argument("--out", type=pathlib.Path, default=PRIMITIVES_DIR, help="folder of primitives and manifest")
+    parser.add_argument(
+        "--also-on",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="evaluate it also with these env arguments (one evaluation each), e.g. --also-on arm=left",
+    )
     args = parser.parse_args(argv)
-    entry = ship(args.run_dir, args.name, args.episodes, args.seed, args.out, args.checkpoint)
+    also_on = [dict([_key_value(item)]) for item in args.also_on]
+    entry = ship(args.run_dir, args.name, args.episodes, args.seed, args.out, args.checkpoint, also_on)
     print(f"{args.name}: success {entry['success_rate']:.3f} over {entry['eval_episodes']} episodes, {entry['steps']} steps")
+    for other in entry["also_evaluated"]:
+        print(f"  with {other['env_kwargs']}: success {other['success_rate']:.3f}")
     return 0
+
+
+def _key_value(item: str) -> tuple[str, Any]:
+    """``"arm=left"`` -> ``("arm", "left")``; a value that reads as JSON (numbers, true, null) is that value."""
+    key, sep, value = item.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"--also-on takes KEY=VALUE, got {item!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
 
 
 if __name__ == "__main__":

@@ -1,17 +1,17 @@
 """
-Show that the behavior embedding z changes what a shipped primitive does: for a handful of z, run the primitive
-from the same start states, plot the hand trajectories (the SBD primitive beside its diversity-0 twin where that is
-shipped) and print the spread of final hand and object positions across z against the spread across start states,
-and the success rate of those episodes. A name is a shipped primitive or the model zip of an RL Zoo run.
+Show that the behavior embedding z changes what a primitive does: for a handful of z, run it from the same start
+states, plot the hand and object trajectories (the SBD primitive beside its diversity-0 twin, one axis range for
+every panel of a row) and print the spread of final hand and object positions across z at each start against
+the spread across starts (:mod:`sb3_sbd.diversity`, the probe of the shipped manifest). A name is a shipped
+primitive or the model zip of an RL Zoo run (then ``--twins`` names the twins' zips).
 
     python -m sb3_sbd plot_diversity --names jaco/pick-right jaco/push-left --out docs/img
-    python -m sb3_sbd plot_diversity --names logs/sac_sbd/JacoPlaceCenter-v0_1/JacoPlaceCenter-v0.zip
+    python -m sb3_sbd plot_diversity --names runs/a/checkpoint_200000_steps.zip --twins runs/b/checkpoint_200000_steps.zip
 """
 
 from __future__ import annotations
 
 import argparse
-import functools
 import pathlib
 import sys
 from collections.abc import Sequence
@@ -21,41 +21,22 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import numpy as np
 
 import sb3_sbd
-from sb3_sbd.callbacks import mean_pairwise_distance
-from sb3_sbd.episodes import run_episode
+from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, Rollouts, rollouts, sample_latents
 from sb3_sbd.primitives.ship import run_facts
 
-# Per-agent observation layout of the Jaco envs (docs/envs_jaco.md): arm 18, hand 13 (position first), object 13.
-HAND, OBJECT = slice(18, 21), slice(31, 34)
+#: (observation slice, horizontal axis, vertical axis, label) of each row of panels
+ROWS = ((JACO_HAND, 0, 2, "hand x / height"), (JACO_OBJECT, 0, 1, "object x / y"))
 
 
-def trajectories(name: str, latents: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, float]:
-    """
-    Observations of every step, shape (n_latents, n_seeds, steps + 1, obs_dim) (an episode ending early is padded),
-    and the success rate of the episodes.
-    """
+def probe(name: str, n_latents: int, seed: int, n_starts: int) -> Rollouts:
+    """The primitive's deterministic episodes for ``n_latents`` z from each of ``n_starts`` start states."""
     primitive = sb3_sbd.as_primitive(name)
     entry = primitive.metadata.get("manifest") or run_facts(pathlib.Path(name).parent, pathlib.Path(name).name)
     env = gym.make(entry["env_id"], **entry["env_kwargs"])
-    limit = env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 100
-    out = np.zeros((len(latents), len(seeds), limit + 1, primitive.obs_dim))
-    successes = []
-    for i, z in enumerate(latents):
-        for j, seed in enumerate(seeds):
-            episode = run_episode(env, functools.partial(primitive.act, z=z), seed)
-            out[i, j, : episode.length + 1] = episode.observations
-            out[i, j, episode.length + 1 :] = episode.observations[-1]
-            successes.append(episode.success)
-    return out, float(np.mean(successes))
-
-
-def spreads(obs: np.ndarray, part: slice) -> tuple[float, float]:
-    """(mean pairwise distance across z of the seed-averaged final positions, mean across-seed spread per z)."""
-    finals = obs[:, :, -1, part]
-    return mean_pairwise_distance(finals.mean(axis=1)), float(np.mean([mean_pairwise_distance(f) for f in finals]))
+    starts = [seed + 100 + i for i in range(n_starts)]  # the start seeds of the manifest's probe
+    return rollouts(primitive, env, sample_latents(n_latents, primitive.latent_dim, seed), starts)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -63,32 +44,50 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m sb3_sbd plot_diversity", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--names", nargs="+", default=["jaco/pick-right", "jaco/place-center", "jaco/push-left"])
-    parser.add_argument("--latents", type=int, default=5, help="number of z values (drawn from N(0, I), seed 0)")
-    parser.add_argument("--seeds", type=int, default=5, help="start states per z")
+    parser.add_argument("--twins", nargs="*", default=None, help="the twin of each name (default: its shipped -div0)")
+    parser.add_argument("--latents", type=int, default=5, help="number of z values, drawn from N(0, I)")
+    parser.add_argument("--starts", type=int, default=5, help="start states per z")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the z draws; start seeds are seed + 100 + i")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("logs/diversity"), help="folder of the figures")
     args = parser.parse_args(argv)
+    if args.twins is not None and len(args.twins) != len(args.names):
+        parser.error(f"--twins needs one twin per name: {len(args.names)} names, {len(args.twins)} twins")
     args.out.mkdir(parents=True, exist_ok=True)
-    latents = np.random.default_rng(0).standard_normal((args.latents, 5))
-    seeds = list(range(args.seeds))
-    columns = ("primitive", "hand spread across z (m)", "across starts (m)", "object spread across z (m)", "across starts (m)")
+    columns = ("primitive", "hand across z (m)", "across starts (m)", "object across z (m)", "across starts (m)")
     print("| " + " | ".join((*columns, "success")) + " |")
     print("| --- | --- | --- | --- | --- | --- |")
     shipped = sb3_sbd.shipped_primitives()
-    for name in args.names:
-        variants = [name, *(twin for twin in (f"{name}-div0",) if twin in shipped)]  # the diversity-0 twin, if shipped
-        fig, axes = plt.subplots(1, len(variants), figsize=(4.5 * len(variants), 4), sharex=True, sharey=True, squeeze=False)
-        for ax, variant in zip(axes[0], variants, strict=True):
-            obs, success = trajectories(variant, latents, seeds)
-            hand, hand_within = spreads(obs, HAND)
-            obj, obj_within = spreads(obs, OBJECT)
-            print(f"| {variant} | {hand:.3f} | {hand_within:.3f} | {obj:.3f} | {obj_within:.3f} | {success:.2f} |")
-            for i in range(len(latents)):
-                color = plt.cm.viridis(i / max(len(latents) - 1, 1))
-                ax.plot(obs[i, 0, :, HAND.start], obs[i, 0, :, HAND.start + 2], color=color, label=f"z{i}")
-                ax.scatter(obs[i, :, -1, HAND.start], obs[i, :, -1, HAND.start + 2], color=color, s=12)
-            ax.set_title(f"{variant}\nfinal-hand spread across z {hand:.3f} m (starts {hand_within:.3f} m)", fontsize=9)
-            ax.set_xlabel("hand x relative to arm base (m)")
-        axes[0, 0].set_ylabel("hand height relative to arm base (m)")
+    for k, name in enumerate(args.names):
+        twins = [args.twins[k]] if args.twins is not None else [t for t in (f"{name}-div0",) if t in shipped]
+        variants = [name, *twins]
+        fig, axes = plt.subplots(len(ROWS), len(variants), figsize=(4.5 * len(variants), 8), squeeze=False)
+        for column, variant in enumerate(variants):
+            result = probe(variant, args.latents, args.seed, args.starts)
+            spreads = [(result.spread_across_latents(part), result.spread_across_starts(part)) for part, *_ in ROWS]
+            figures = " | ".join(f"{across:.3f} | {starts:.3f}" for across, starts in spreads)
+            print(f"| {variant} | {figures} | {result.successes.mean():.2f} |")
+            for row, (part, x, y, label) in enumerate(ROWS):
+                ax = axes[row, column]
+                for i in range(args.latents):
+                    color = plt.cm.viridis(i / max(args.latents - 1, 1))
+                    track = result.observations[i, 0, :, part]
+                    ax.plot(track[:, x], track[:, y], color=color, label=f"z{i}")
+                    finals = result.finals(part)[i]
+                    ax.scatter(finals[:, x], finals[:, y], color=color, s=12)
+                across, starts = spreads[row]
+                ax.set_title(
+                    f"{pathlib.Path(variant).name if column else variant}\n{label}: final spread across z "
+                    f"{across:.3f} m (starts {starts:.3f} m)",
+                    fontsize=8,
+                )
+                ax.set_xlabel(f"{label.split(' / ')[0]} (m, from the arm base)")
+        for row in range(len(ROWS)):  # one axis range for every panel of a row
+            lows = [min(ax.get_xlim()[0] for ax in axes[row]), min(ax.get_ylim()[0] for ax in axes[row])]
+            highs = [max(ax.get_xlim()[1] for ax in axes[row]), max(ax.get_ylim()[1] for ax in axes[row])]
+            for ax in axes[row]:
+                ax.set_xlim(lows[0], highs[0])
+                ax.set_ylim(lows[1], highs[1])
+            axes[row, 0].set_ylabel(ROWS[row][3].split(" / ")[1] + " (m)")
         axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
         stem = name if name in shipped else pathlib.Path(name).parent.name  # a run's folder name
