@@ -42,6 +42,16 @@ class Rollouts:
         finals = self.finals(part)
         return float(np.mean([mean_pairwise_distance(finals[:, j]) for j in range(finals.shape[1])]))
 
+    def trajectory_spread_across_latents(self, part: slice) -> float:
+        """
+        Mean over start states and steps of the mean pairwise distance between the ``part`` of the different z at
+        the same step: how far apart the behaviours run, where a task pins the final state (a place's destination).
+        """
+        tracks = self.observations[..., part]  # (n_latents, n_starts, steps, len(part))
+        return float(
+            np.mean([mean_pairwise_distance(tracks[:, j, t]) for j in range(tracks.shape[1]) for t in range(tracks.shape[2])])
+        )
+
     def spread_across_starts(self, part: slice) -> float:
         """Mean over z of the mean pairwise distance between the final ``part`` of the different start states."""
         finals = self.finals(part)

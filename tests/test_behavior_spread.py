@@ -16,6 +16,10 @@ def test_spreads_by_hand():
     assert spread.spread_across_latents(slice(0, 3)) == 3.0
     assert spread.spread_across_starts(slice(0, 3)) == 1.0
     assert spread.spread_across_latents(slice(2, 3)) == 0.0
+    # two steps: z apart by 3 at the last step only, so by 1.5 on average over the trajectory
+    obs = np.zeros((2, 1, 2, 1))
+    obs[1, 0, 1, 0] = 3.0
+    assert Rollouts(obs, np.zeros((2, 1), dtype=bool)).trajectory_spread_across_latents(slice(0, 1)) == 1.5
 
 
 def test_sample_latents_is_reproducible():

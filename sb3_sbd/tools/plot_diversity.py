@@ -53,9 +53,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.twins is not None and len(args.twins) != len(args.names):
         parser.error(f"--twins needs one twin per name: {len(args.names)} names, {len(args.twins)} twins")
     args.out.mkdir(parents=True, exist_ok=True)
-    columns = ("primitive", "hand across z (m)", "across starts (m)", "object across z (m)", "across starts (m)")
-    print("| " + " | ".join((*columns, "success")) + " |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    columns = ["primitive", "final hand across z (m)", "across starts (m)", "final object across z (m)", "across starts (m)"]
+    columns += ["hand trajectory across z (m)", "object trajectory across z (m)", "success"]
+    print("| " + " | ".join(columns) + " |")
+    print("|" + " --- |" * len(columns))
     shipped = sb3_sbd.shipped_primitives()
     for k, name in enumerate(args.names):
         twins = [args.twins[k]] if args.twins is not None else [t for t in (f"{name}-div0",) if t in shipped]
@@ -65,7 +66,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             result = probe(variant, args.latents, args.seed, args.starts)
             spreads = [(result.spread_across_latents(part), result.spread_across_starts(part)) for part, *_ in ROWS]
             figures = " | ".join(f"{across:.3f} | {starts:.3f}" for across, starts in spreads)
-            print(f"| {variant} | {figures} | {result.successes.mean():.2f} |")
+            tracks = " | ".join(f"{result.trajectory_spread_across_latents(part):.3f}" for part, *_ in ROWS)
+            print(f"| {variant} | {figures} | {tracks} | {result.successes.mean():.2f} |")
             for row, (part, x, y, label) in enumerate(ROWS):
                 ax = axes[row, column]
                 for i in range(args.latents):
