@@ -30,7 +30,7 @@ from sb3_sbd.zoo import hyperparams_dir, train
 DIV0 = "-div0"
 #: The default config of ``rl_zoo3 train --algo sac_sbd`` (sb3_sbd.zoo.default_config), the paper's recipe.
 PAPER_CONFIG = "sac_sbd.yml"
-#: The recipe of the shipped Jaco primitives: the paper's plus scripted demonstrations (docs/sac_sbd.md).
+#: The first implementation's recipe: the paper's plus scripted demonstrations (docs/sac_sbd.md).
 DEMOS_CONFIG = "sac_sbd_demos.yml"
 
 
@@ -77,9 +77,10 @@ class PrimitiveRecipe:
 
 #: The primitives of hyperparams/ppo.yml and ppo_modular.yml, by name (without ``-div0``).
 RECIPES = {
-    "jaco/pick-right": PrimitiveRecipe("JacoPick-v0", "right", DEMOS_CONFIG),  # arm="right" is the env's default
-    "jaco/place-center": PrimitiveRecipe("JacoPlaceCenter-v0", "right", DEMOS_CONFIG),
-    "jaco/place-towards-arm": PrimitiveRecipe("JacoPlaceTowardsArm-v0", "right", DEMOS_CONFIG),
+    "jaco/pick-right": PrimitiveRecipe("JacoPick-v0", "right"),  # arm="right" is the env's default
+    "jaco/place-center": PrimitiveRecipe("JacoPlaceCenter-v0", "right"),
+    "jaco/place-towards-arm": PrimitiveRecipe("JacoPlaceTowardsArm-v0", "right"),
+    # the first implementation's demonstration-trained push, until it is learned from scratch as the others were
     "jaco/push-left": PrimitiveRecipe("JacoPush-v0", "left", DEMOS_CONFIG),  # arm="left" is the env's default
     **{f"ant/{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0", "ant") for d in ("up", "down", "left", "right")},
 }

@@ -29,16 +29,21 @@ def test_every_primitive_the_modular_configs_name_has_a_recipe():
                     assert pathlib.Path(path).stem == recipe.env_id
 
 
+DEMONSTRATIONS = "sb3_sbd.demonstrations.DemonstrationCallback"
+
+
 @pytest.mark.parametrize("name", sorted(read_manifest()))
 def test_the_shipped_primitives_were_trained_by_their_recipe(name):
     entry, recipe = read_manifest()[name], find_recipe(name)
     assert recipe is not None
-    assert (entry["env_id"], entry["agent"], entry["env_kwargs"]) == (recipe.env_id, recipe.agent, recipe.env_kwargs)
-    assert name.endswith("-div0") is (entry["diversity_coef"] == 0.0)
     config = yaml.safe_load((hyperparams_dir() / recipe.config).read_text())[recipe.env_id]
-    (callback,) = config["callback"]
-    assert recipe.config == DEMOS_CONFIG
-    assert callback["sb3_sbd.demonstrations.DemonstrationCallback"] == entry["demonstrations"]
+    # RL Zoo trains with --env-kwargs where given, else with the yml entry's env_kwargs
+    trained_kwargs = recipe.env_kwargs or config.get("env_kwargs", {})
+    assert (entry["env_id"], entry["agent"], entry["env_kwargs"]) == (recipe.env_id, recipe.agent, trained_kwargs)
+    assert name.endswith("-div0") is (entry["diversity_coef"] == 0.0)
+    demonstrations = [c[DEMONSTRATIONS] for c in config["callback"] if isinstance(c, dict) and DEMONSTRATIONS in c]
+    assert entry["demonstrations"] == (demonstrations[0] if demonstrations else None)
+    assert (recipe.config == DEMOS_CONFIG) is bool(demonstrations)
 
 
 def test_every_recipe_has_its_env_in_its_config():

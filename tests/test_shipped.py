@@ -119,6 +119,9 @@ def test_every_shipped_primitive_loads_and_fits_its_env(name):
     action = primitive.act(obs, np.zeros(primitive.latent_dim))
     assert env.action_space.contains(action)
     assert pathlib.Path(shipped.primitive_path(name)).stat().st_size < 200_000
+    if entry["demonstrations"] is None:  # learned from scratch: shipped with its diversity probe
+        probe = entry["diversity"]
+        assert probe["latents"] == 5 and len(probe["start_seeds"]) == 5 and probe["object_across_z_m"] >= 0.0
 
 
 #: What the package ships for the paper's Jaco tasks (docs/results.md says how each was trained).
