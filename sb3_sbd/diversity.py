@@ -7,7 +7,7 @@ diversity bar compares this to the lambda_2 = 0 twin's).
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
@@ -28,10 +28,12 @@ class Rollouts:
     :param observations: shape (n_latents, n_starts, max_steps + 1, obs_dim); an episode that ends early is padded
         with its last observation
     :param successes: shape (n_latents, n_starts)
+    :param start_seeds: the reset seed of each start state
     """
 
     observations: np.ndarray
     successes: np.ndarray
+    start_seeds: list[int] = field(default_factory=list)
 
     def finals(self, part: slice) -> np.ndarray:
         """Final values of an observation slice, shape (n_latents, n_starts, len(part))."""
@@ -81,7 +83,16 @@ def rollouts(primitive: FrozenPrimitive, env: gym.Env, latents: np.ndarray, seed
             observations[i, j, : episode.length + 1] = episode.observations
             observations[i, j, episode.length + 1 :] = episode.observations[-1]
             successes[i, j] = episode.success
-    return Rollouts(observations, successes)
+    return Rollouts(observations, successes, list(seeds))
 
 
-__all__ = ["JACO_HAND", "JACO_OBJECT", "Rollouts", "rollouts", "sample_latents"]
+def probe(primitive: FrozenPrimitive, env: gym.Env, seed: int = 0, n_latents: int = 5, n_starts: int = 5) -> Rollouts:
+    """
+    The probe of the shipped manifest and of ``plot_diversity``: ``n_latents`` z drawn with ``seed``, each run from
+    the start states of env seeds ``seed + 100``, ``seed + 101``, ... (apart from the evaluation's seeds).
+    """
+    starts = [seed + 100 + i for i in range(n_starts)]
+    return rollouts(primitive, env, sample_latents(n_latents, primitive.latent_dim, seed), starts)
+
+
+__all__ = ["JACO_HAND", "JACO_OBJECT", "Rollouts", "probe", "rollouts", "sample_latents"]

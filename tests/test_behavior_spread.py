@@ -32,6 +32,7 @@ def test_rollouts_of_a_jaco_primitive():
     primitive = sb3_sbd.as_primitive(sb3_sbd.SACSBD("MlpPolicy", env, seed=0))
     result = rollouts(primitive, env, sample_latents(3, primitive.latent_dim), [0, 1])
     assert result.observations.shape == (3, 2, 5, primitive.obs_dim) and result.successes.shape == (3, 2)
+    assert result.start_seeds == [0, 1]
     # the same start for every z: the reset observations agree, the final hands differ with z
     np.testing.assert_array_equal(result.observations[0, :, 0], result.observations[2, :, 0])
     assert result.spread_across_latents(JACO_HAND) > 0.0

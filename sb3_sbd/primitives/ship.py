@@ -26,7 +26,7 @@ import pandas as pd
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
-from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, rollouts, sample_latents
+from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, probe
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
 from sb3_sbd.primitives.frozen import FrozenPrimitive
@@ -165,11 +165,10 @@ def _diversity(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[str,
     """
     if not (env.spec and env.spec.id.startswith("Jaco")):
         return None
-    starts = [seed + 100 + i for i in range(DIVERSITY_STARTS)]
-    result = rollouts(primitive, env, sample_latents(DIVERSITY_LATENTS, primitive.latent_dim, seed), starts)
+    result = probe(primitive, env, seed, DIVERSITY_LATENTS, DIVERSITY_STARTS)
     return {
         "latents": DIVERSITY_LATENTS,
-        "start_seeds": starts,
+        "start_seeds": result.start_seeds,
         "hand_across_z_m": result.spread_across_latents(JACO_HAND),
         "object_across_z_m": result.spread_across_latents(JACO_OBJECT),
         "hand_trajectory_across_z_m": result.trajectory_spread_across_latents(JACO_HAND),

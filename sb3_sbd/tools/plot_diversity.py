@@ -23,20 +23,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 import sb3_sbd
-from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, Rollouts, rollouts, sample_latents
+from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, Rollouts, probe
 from sb3_sbd.primitives.ship import run_facts
 
 #: (observation slice, horizontal axis, vertical axis, label) of each row of panels
 ROWS = ((JACO_HAND, 0, 2, "hand x / height"), (JACO_OBJECT, 0, 1, "object x / y"))
 
 
-def probe(name: str, n_latents: int, seed: int, n_starts: int) -> Rollouts:
-    """The primitive's deterministic episodes for ``n_latents`` z from each of ``n_starts`` start states."""
+def run_probe(name: str, n_latents: int, seed: int, n_starts: int) -> Rollouts:
+    """The primitive's deterministic episodes of :func:`sb3_sbd.diversity.probe` in its env."""
     primitive = sb3_sbd.as_primitive(name)
     entry = primitive.metadata.get("manifest") or run_facts(pathlib.Path(name).parent, pathlib.Path(name).name)
-    env = gym.make(entry["env_id"], **entry["env_kwargs"])
-    starts = [seed + 100 + i for i in range(n_starts)]  # the start seeds of the manifest's probe
-    return rollouts(primitive, env, sample_latents(n_latents, primitive.latent_dim, seed), starts)
+    return probe(primitive, gym.make(entry["env_id"], **entry["env_kwargs"]), seed, n_latents, n_starts)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -63,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         variants = [name, *twins]
         fig, axes = plt.subplots(len(ROWS), len(variants), figsize=(4.5 * len(variants), 8), squeeze=False)
         for column, variant in enumerate(variants):
-            result = probe(variant, args.latents, args.seed, args.starts)
+            result = run_probe(variant, args.latents, args.seed, args.starts)
             spreads = [(result.spread_across_latents(part), result.spread_across_starts(part)) for part, *_ in ROWS]
             figures = " | ".join(f"{across:.3f} | {starts:.3f}" for across, starts in spreads)
             tracks = " | ".join(f"{result.trajectory_spread_across_latents(part):.3f}" for part, *_ in ROWS)
