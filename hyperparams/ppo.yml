@@ -31,6 +31,11 @@ default: &defaults
     norm_reward: false
     clip_obs: 5.0
   monitor_kwargs: dict(info_keywords=('is_success',))
+  # Model and normalisation statistics every 100k meta steps, so that a killed run resumes with
+  # -i <run>/checkpoint_<n>_steps.zip (sb3_sbd/checkpoints.py)
+  callback:
+    - sb3_sbd.checkpoints.ResumableCheckpointCallback:
+        save_freq: 100000
 
 JacoPickPushPlace-v0:
   <<: *defaults
@@ -70,6 +75,9 @@ AntPush-v0:
   batch_size: 200
   n_epochs: 50
   n_timesteps: !!float 2e5  # 2e5 meta steps = 1M env steps at T_low = 5 (the reference's budget)
+  callback:  # every 20k meta steps = 100k env steps
+    - sb3_sbd.checkpoints.ResumableCheckpointCallback:
+        save_freq: 20000
   env_wrapper:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:
         primitives:

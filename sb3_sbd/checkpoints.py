@@ -3,10 +3,12 @@ Checkpoints that resume a training where it stopped: the model and its replay bu
 atomically, and the RL Zoo side of resuming from them (``rl_zoo3 train ... -i <checkpoint>.zip``).
 
 A checkpoint is ``<prefix>_<steps>_steps.zip`` (SB3's model zip, which also records the checkpoint's step count,
-training target, replay-buffer file and the z generator's state in its JSON) and
-``<prefix>_<steps>_steps.replay_buffer.npz`` (the buffer's arrays, no pickles). Each file is written under a
-temporary name and renamed, the buffer first: a checkpoint exists once its zip does, and then its buffer is complete.
-A process killed at any moment leaves the previous checkpoint intact.
+training target, replay-buffer file and the z generator's state in its JSON),
+``<prefix>_<steps>_steps.replay_buffer.npz`` (the buffer's arrays, no pickles; off-policy algorithms) and, for a
+model trained on ``VecNormalize`` (the meta policies of ``hyperparams/ppo.yml``), ``<prefix>_<steps>_steps.vecnormalize.pkl``
+(its running statistics, SB3's own format). Each file is written under a temporary name and renamed, the zip last: a
+checkpoint exists once its zip does, and then its other files are complete. A process killed at any moment leaves
+the previous checkpoint intact.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import io
 import json
 import os
 import pathlib
+import pickle
 from typing import Any, TypeVar
 
 import numpy as np
@@ -22,7 +25,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.vec_env import VecEnvWrapper
+from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
 
 from sb3_sbd.save_util import read_zip_json
 from sb3_sbd.wrappers.latent import LatentVecEnv
@@ -32,6 +35,7 @@ FORMAT = "sb3-sbd-checkpoint-1"
 RECORD = "sb3_sbd_checkpoint"
 _BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 _BUFFER_SUFFIX = ".replay_buffer.npz"
+_VECNORMALIZE_SUFFIX = ".vecnormalize.pkl"
 
 SelfAlgorithm = TypeVar("SelfAlgorithm", bound=BaseAlgorithm)
 
@@ -138,8 +142,9 @@ def _steps_of(buffer: pathlib.Path) -> int:
 
 def save_checkpoint(model: BaseAlgorithm, path: str | pathlib.Path, save_replay_buffer: bool = True) -> pathlib.Path:
     """
-    Write ``model`` and (off-policy) its replay buffer as a checkpoint: the buffer to ``<stem>.replay_buffer.npz``,
-    then the model to ``path``, each under a temporary name first.
+    Write ``model``, (off-policy) its replay buffer and (on ``VecNormalize``) its normalisation statistics as a
+    checkpoint: the buffer to ``<stem>.replay_buffer.npz``, the statistics to ``<stem>.vecnormalize.pkl``, then the
+    model to ``path``, each under a temporary name first.
 
     :param model: the algorithm
     :param path: the checkpoint's zip
@@ -153,12 +158,17 @@ def save_checkpoint(model: BaseAlgorithm, path: str | pathlib.Path, save_replay_
     buffer_path = path.with_name(path.stem + _BUFFER_SUFFIX)
     if buffer is not None:
         _write_atomically(buffer_path, lambda f: _save_buffer(buffer, model.num_timesteps, f))
+    normalizer = model.get_vec_normalize_env()
+    normalizer_path = path.with_name(path.stem + _VECNORMALIZE_SUFFIX)
+    if normalizer is not None:
+        _write_atomically(normalizer_path, lambda f: pickle.dump(normalizer, f))  # VecNormalize pickles without its env
     latent_env = _latent_env(model)
     record = {
         "format": FORMAT,
         "num_timesteps": model.num_timesteps,
         "target": model._total_timesteps,
         "buffer": buffer_path.name if buffer is not None else None,
+        "vecnormalize": normalizer_path.name if normalizer is not None else None,
         "latent_rng": latent_env.get_rng_state() if latent_env is not None else None,
     }
     setattr(model, RECORD, record)
@@ -208,9 +218,10 @@ def read_checkpoint_record(path: str | pathlib.Path) -> dict[str, Any] | None:
         return None
     if not isinstance(record, dict) or record.get("format") != FORMAT:
         raise ValueError(f"{path}: its checkpoint record is not one this version of sb3-sbd reads ({FORMAT})")
-    buffer = record.get("buffer")
-    if buffer is not None and (not isinstance(buffer, str) or pathlib.Path(buffer).name != buffer):
-        raise ValueError(f"{path}: its checkpoint names the replay buffer {buffer!r}, not a file beside it")
+    for key, what in (("buffer", "replay buffer"), ("vecnormalize", "normalisation statistics")):
+        name = record.get(key)
+        if name is not None and (not isinstance(name, str) or pathlib.Path(name).name != name):
+            raise ValueError(f"{path}: its checkpoint names the {what} {name!r}, not a file beside it")
     if not isinstance(record.get("num_timesteps"), int):
         raise ValueError(f"{path}: its checkpoint record has no step count")
     return record
@@ -254,6 +265,8 @@ def load_checkpoint(
         raise ValueError(f"{path}: the model is at {model.num_timesteps} steps, its record says {record['num_timesteps']}")
     if load_replay_buffer and buffer_path is not None:
         load_replay_buffer_file(model, buffer_path, record["num_timesteps"])
+    if record.get("vecnormalize"):
+        load_normalization_file(model, path.with_name(record["vecnormalize"]))
     latent_env = _latent_env(model)
     if latent_env is not None and record.get("latent_rng") is not None:
         latent_env.set_rng_state(record["latent_rng"])
@@ -304,6 +317,45 @@ def load_replay_buffer_file(model: BaseAlgorithm, path: str | pathlib.Path, num_
     for name, value in (header.get("counters") or {}).items():
         if name in _counters(buffer):
             setattr(buffer, name, int(value))
+
+
+def load_normalization_file(model: BaseAlgorithm, path: str | pathlib.Path) -> None:
+    """
+    Put the running statistics of a checkpoint's ``.vecnormalize.pkl`` (unpickled: a file you trust) into the
+    ``VecNormalize`` of the model's env, so that a resumed run normalises as the checkpointed one did.
+
+    :raises FileNotFoundError: when the file was removed
+    :raises ValueError: when the model's env has no ``VecNormalize``, or the statistics do not fit it
+    """
+    path = pathlib.Path(path)
+    target = model.get_vec_normalize_env()
+    if target is None:
+        raise ValueError(
+            f"{path.name} holds VecNormalize statistics but the env of the resumed model has no VecNormalize: resume "
+            "with the normalisation the run trained with"
+        )
+    if not path.is_file():
+        raise FileNotFoundError(f"The normalisation statistics of the checkpoint are missing: {path}")
+    try:
+        with open(path, "rb") as f:
+            saved = pickle.load(f)
+    except Exception as e:  # a truncated or foreign file
+        raise ValueError(f"{path} is not readable VecNormalize statistics ({type(e).__name__})") from None
+    if not isinstance(saved, VecNormalize):
+        raise ValueError(f"{path} holds a {type(saved).__name__}, not VecNormalize statistics")
+    if _statistics_shapes(saved.obs_rms) != _statistics_shapes(target.obs_rms):
+        raise ValueError(
+            f"{path}: statistics of observations of shape {_statistics_shapes(saved.obs_rms)}, the env's are "
+            f"{_statistics_shapes(target.obs_rms)}"
+        )
+    target.obs_rms, target.ret_rms = saved.obs_rms, saved.ret_rms
+
+
+def _statistics_shapes(statistics: Any) -> Any:
+    """The shape of running statistics (a dict of shapes for a Dict observation space)."""
+    if isinstance(statistics, dict):
+        return {key: np.shape(value.mean) for key, value in statistics.items()}
+    return np.shape(statistics.mean)
 
 
 def _counters(buffer: ReplayBuffer) -> dict[str, int]:

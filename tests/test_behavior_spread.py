@@ -2,9 +2,12 @@
 
 import gymnasium as gym
 import numpy as np
+import pytest
+import yaml
 
 import sb3_sbd
-from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, Rollouts, rollouts, sample_latents
+from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, TORSO, Rollouts, probed_parts, rollouts, sample_latents
+from sb3_sbd.primitives.ship import _diversity
 
 
 def test_spreads_by_hand():
@@ -37,3 +40,54 @@ def test_rollouts_of_a_jaco_primitive():
     np.testing.assert_array_equal(result.observations[0, :, 0], result.observations[2, :, 0])
     assert result.spread_across_latents(JACO_HAND) > 0.0
     assert result.spread_across_starts(JACO_OBJECT) > 0.0  # the object starts in different places
+    assert result.positions is None  # the Jaco envs report no torso
+    with pytest.raises(ValueError, match="no torso positions"):
+        result.spread_across_latents(TORSO)
+
+
+def test_rollouts_of_an_ant_primitive_follow_the_torso():
+    env = gym.make("AntMoveUp-v0", max_episode_steps=6)
+    primitive = sb3_sbd.as_primitive(sb3_sbd.SACSBD("MlpPolicy", env, seed=0))
+    result = rollouts(primitive, env, sample_latents(3, primitive.latent_dim), [0, 1])
+    assert result.positions is not None and result.positions.shape == (3, 2, 7, 2)
+    # the torso positions are the env's: the reset's x_position and y_position, then every step's
+    obs, _ = env.reset(seed=1)
+    first = env.step(primitive.act(obs, sample_latents(3, primitive.latent_dim)[0]))[-1]
+    np.testing.assert_allclose(result.positions[0, 1, 1], [first["x_position"], first["y_position"]])
+    np.testing.assert_array_equal(result.positions[0, :, 0], result.positions[2, :, 0])  # one start for every z
+    assert result.spread_across_latents(TORSO) > 0.0 and result.spread_across_starts(TORSO) > 0.1  # starts metres apart
+    with pytest.raises(ValueError, match="observation slice"):
+        result.tracks("hand")
+
+
+def test_the_probe_knows_the_jaco_and_ant_envs():
+    assert set(probed_parts("JacoPushPlace-v0")) == {"hand", "object"}
+    assert probed_parts("AntMoveLeft-v0") == {"torso": TORSO}
+    assert probed_parts("Pendulum-v1") is None
+
+
+def test_the_manifest_probe_of_an_ant_primitive_measures_the_torso():
+    env = gym.make("AntMoveRight-v0", max_episode_steps=5)
+    figures = _diversity(sb3_sbd.as_primitive(sb3_sbd.SACSBD("MlpPolicy", env, seed=0)), env, seed=0)
+    assert figures is not None and figures["start_seeds"] == [100, 101, 102, 103, 104]
+    assert figures["torso_across_z_m"] > 0.0 and figures["torso_trajectory_across_z_m"] > 0.0
+    assert figures["torso_across_starts_m"] > figures["torso_across_z_m"]  # 5 steps of an untrained ant move it little
+    assert not any(key.startswith(("hand", "object")) for key in figures)
+
+
+def test_plot_diversity_draws_the_torso_of_ant_runs(tmp_path, capsys):
+    from sb3_sbd.tools import plot_diversity
+
+    zips = []
+    for name, coef in (("sbd", 0.1), ("twin", 0.0)):
+        run_dir = tmp_path / name / "AntMoveUp-v0_1"
+        (run_dir / "AntMoveUp-v0").mkdir(parents=True)
+        sb3_sbd.SACSBD("MlpPolicy", gym.make("AntMoveUp-v0"), diversity_coef=coef, seed=0).save(run_dir / "model.zip")
+        args = {"env": "AntMoveUp-v0", "seed": 0, "env_kwargs": None, "algo": "sac_sbd"}
+        (run_dir / "AntMoveUp-v0" / "args.yml").write_text(yaml.dump(args))
+        zips.append(str(run_dir / "model.zip"))
+    argv = ["--names", zips[0], "--twins", zips[1], "--latents", "2", "--starts", "1", "--out", str(tmp_path / "img")]
+    assert plot_diversity.main(argv) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if "| torso |" in line]
+    assert len(rows) == 2 and rows[0].startswith(f"| {zips[0]} ") and rows[1].startswith(f"| {zips[1]} ")
+    assert (tmp_path / "img" / "diversity_AntMoveUp-v0_1.png").stat().st_size > 0

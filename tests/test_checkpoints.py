@@ -18,7 +18,10 @@ import numpy as np
 import pytest
 import torch as th
 import yaml
+from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_sbd import SACSBD, checkpoints
 from sb3_sbd.buffers import LatentReplayBuffer
@@ -188,6 +191,37 @@ def test_a_save_that_dies_leaves_the_previous_checkpoint(tmp_path, monkeypatch):
     assert resumed.num_timesteps == 100 and resumed.replay_buffer.pos == 100
     ResumableCheckpointCallback(100, tmp_path).init_callback(resumed)
     assert not list(tmp_path.glob("*.tmp")), "a new run's callback removes what a killed save left"
+
+
+def normalized_env() -> VecNormalize:
+    return VecNormalize(make_vec_env(make_env, n_envs=1, seed=0), norm_reward=False)
+
+
+def test_an_on_policy_checkpoint_keeps_the_normalisation_statistics(tmp_path):
+    """A PPO meta policy trains on VecNormalize (hyperparams/ppo.yml): its checkpoint resumes with the statistics."""
+    model = PPO("MlpPolicy", normalized_env(), n_steps=64, batch_size=32, n_epochs=1, seed=0)
+    model.learn(128, callback=ResumableCheckpointCallback(128, tmp_path, verbose=0))
+    path = tmp_path / "checkpoint_128_steps.zip"
+    assert read_checkpoint_record(path)["vecnormalize"] == "checkpoint_128_steps.vecnormalize.pkl"
+    assert read_checkpoint_record(path)["buffer"] is None
+    saved = model.get_vec_normalize_env().obs_rms
+
+    resumed = load_checkpoint(PPO, path, env=normalized_env())
+    statistics = resumed.get_vec_normalize_env().obs_rms
+    assert statistics.count == saved.count > 128
+    np.testing.assert_array_equal(statistics.mean, saved.mean)
+    np.testing.assert_array_equal(statistics.var, saved.var)
+    resumed.learn(64, reset_num_timesteps=False)
+    assert resumed.num_timesteps == 192 and resumed.get_vec_normalize_env().obs_rms.count > saved.count
+
+    with pytest.raises(ValueError, match="has no VecNormalize"):
+        load_checkpoint(PPO, path, env=make_vec_env(make_env, n_envs=1))
+    (tmp_path / "checkpoint_128_steps.vecnormalize.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(ValueError, match="not readable VecNormalize statistics"):
+        load_checkpoint(PPO, path, env=normalized_env())
+    (tmp_path / "checkpoint_128_steps.vecnormalize.pkl").unlink()
+    with pytest.raises(FileNotFoundError, match="normalisation statistics of the checkpoint are missing"):
+        load_checkpoint(PPO, path, env=normalized_env())
 
 
 class InterruptAt(BaseCallback):

@@ -26,7 +26,7 @@ import pandas as pd
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
-from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, probe
+from sb3_sbd.diversity import probe, probed_parts
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
 from sb3_sbd.primitives.frozen import FrozenPrimitive
@@ -160,23 +160,20 @@ def _success(primitive: FrozenPrimitive, env: gym.Env, episodes: int, seed: int)
 
 def _diversity(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[str, Any] | None:
     """
-    Spread of the final hand and object positions across 5 z (from N(0, I)) at each of 5 start states, and across
-    the starts for each z (:mod:`sb3_sbd.diversity`); None for an env other than the Jaco tasks.
+    Spread of the final positions (Jaco: hand and object; Ant: torso) across 5 z (from N(0, I)) at each of 5 start
+    states, of whole trajectories across z, and of the final positions across the starts for each z
+    (:mod:`sb3_sbd.diversity`); None for an env the probe knows nothing of.
     """
-    if not (env.spec and env.spec.id.startswith("Jaco")):
+    parts = probed_parts(env.spec.id) if env.spec else None
+    if parts is None:
         return None
     result = probe(primitive, env, seed, DIVERSITY_LATENTS, DIVERSITY_STARTS)
-    return {
-        "latents": DIVERSITY_LATENTS,
-        "start_seeds": result.start_seeds,
-        "hand_across_z_m": result.spread_across_latents(JACO_HAND),
-        "object_across_z_m": result.spread_across_latents(JACO_OBJECT),
-        "hand_trajectory_across_z_m": result.trajectory_spread_across_latents(JACO_HAND),
-        "object_trajectory_across_z_m": result.trajectory_spread_across_latents(JACO_OBJECT),
-        "hand_across_starts_m": result.spread_across_starts(JACO_HAND),
-        "object_across_starts_m": result.spread_across_starts(JACO_OBJECT),
-        "success_rate": float(result.successes.mean()),
-    }
+    figures: dict[str, Any] = {"latents": DIVERSITY_LATENTS, "start_seeds": result.start_seeds}
+    for name, part in parts.items():
+        figures[f"{name}_across_z_m"] = result.spread_across_latents(part)
+        figures[f"{name}_trajectory_across_z_m"] = result.trajectory_spread_across_latents(part)
+        figures[f"{name}_across_starts_m"] = result.spread_across_starts(part)
+    return {**figures, "success_rate": float(result.successes.mean())}
 
 
 def _initial_learning_rate(configured: Any, model: pathlib.Path) -> float | None:
