@@ -80,8 +80,7 @@ RECIPES = {
     "jaco/pick-right": PrimitiveRecipe("JacoPick-v0", "right"),  # arm="right" is the env's default
     "jaco/place-center": PrimitiveRecipe("JacoPlaceCenter-v0", "right"),
     "jaco/place-towards-arm": PrimitiveRecipe("JacoPlaceTowardsArm-v0", "right"),
-    # the first implementation's demonstration-trained push, until it is learned from scratch as the others were
-    "jaco/push-left": PrimitiveRecipe("JacoPush-v0", "left", DEMOS_CONFIG),  # arm="left" is the env's default
+    "jaco/push-left": PrimitiveRecipe("JacoPush-v0", "left"),  # arm="left" is the env's default
     **{f"ant/{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0", "ant") for d in ("up", "down", "left", "right")},
 }
 

@@ -56,10 +56,10 @@ def test_recipe_command_trains_by_the_table(monkeypatch, capsys):
     monkeypatch.setattr(recipes, "train", trained.append)
     argv = ["train", "jaco/push-left-div0", "-f", "runs/x", "-n", "10", "--hyperparams", "gradient_steps:5"]
     assert recipes.main(argv) == 0
-    conf = str(hyperparams_dir() / DEMOS_CONFIG)
-    expected = ["--algo", "sac_sbd", "--env", "JacoPush-v0", "-conf", conf, "--hyperparams", "diversity_coef:0.0"]
+    # the paper's recipe is the default config of --algo sac_sbd: no -conf
+    expected = ["--algo", "sac_sbd", "--env", "JacoPush-v0", "--hyperparams", "diversity_coef:0.0"]
     assert trained == [[*expected, "gradient_steps:5", "-f", "runs/x", "--seed", "0", "-n", "10"]]
-    assert capsys.readouterr().out.startswith("rl_zoo3 train --algo sac_sbd --env JacoPush-v0 -conf ")
+    assert capsys.readouterr().out.startswith("rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --hyperparams ")
     assert recipes.main(["train", "ant/left"]) == 0
     assert trained[-1][-4:] == ["-f", "logs/primitives/ant-left", "--seed", "0"], "the layout ppo.yml names"
     assert recipes.main(["train", "jaco/fly"]) == 2
