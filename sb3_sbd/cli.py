@@ -35,6 +35,8 @@ COMMANDS = {
     "table": Command("sb3_sbd.table", "collect finished method runs into the paper's Table 1 and learning curves"),
     "recipes": Command("sb3_sbd.recipes", "how each primitive is trained; train one through RL Zoo"),
     "ship": Command("sb3_sbd.primitives.ship", "evaluate an RL Zoo run of a primitive and ship it with the package"),
+    "ship_meta": Command("sb3_sbd.ship_meta", "evaluate a finished RL Zoo meta-policy run and ship it with the package"),
+    "evaluate_meta": Command("sb3_sbd.evaluate_meta", "evaluate a shipped meta policy on its task, on seeds of your own"),
 }
 
 #: Diagnostics: they read the envs' internals (sb3_sbd/tools/).

@@ -199,8 +199,9 @@ def load_meta_run(
     """
     The env id, the env wrapper (from the run's own RL Zoo config) and the deterministic meta policy of a finished
     run of a modular method, e.g. ``logs/modular-sbd/ppo/JacoPickPushPlace-v0_1``, with the observation
-    normalisation of its ``<env>/vecnormalize.pkl`` (the statistics at the end of training, also for a checkpoint
-    named by ``model_file``): its ``predict`` takes the raw observations of ``wrapper(gym.make(env_id))``. Both
+    normalisation of its ``<env>/vecnormalize.pkl`` (the statistics at the end of training; a checkpoint named by
+    ``model_file`` has its own, ``<checkpoint>.vecnormalize.pkl`` beside it, where it has them): its ``predict``
+    takes the raw observations of ``wrapper(gym.make(env_id))``. Both
     files are unpickled (``PPO.load``, the VecNormalize object): for runs you trust (docs/safety.md);
     ``save_meta_policy`` turns the result into a weights-only file (``.save``).
 
@@ -220,7 +221,9 @@ def load_meta_run(
     if wrapper is None:
         raise ValueError(f"{run_dir} is not a run of a modular method: its config has no env_wrapper")
     model = PPO.load(run.model, device="cpu")
-    stats_file = pathlib.Path(run_dir) / run.env_id / "vecnormalize.pkl"
+    stats_file = run.model.with_suffix(".vecnormalize.pkl")  # a checkpoint's (sb3_sbd.checkpoints)
+    if model_file is None or not stats_file.is_file():
+        stats_file = pathlib.Path(run_dir) / run.env_id / "vecnormalize.pkl"
     vec_normalize = None
     if stats_file.is_file():
         with stats_file.open("rb") as f:
