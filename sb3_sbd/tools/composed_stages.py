@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the envs)
+from sb3_sbd.composed_env import compose
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.episodes import Predictor, predictor_policy, run_episode
 from sb3_sbd.evaluation import behavior_usage
@@ -62,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--z-usage", action="store_true", help="also evaluate with z = 0 (Modular-SBD runs)")
     args = parser.parse_args(argv)
     env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
-    env = wrapper(gym.make(env_id))
+    env = compose(env_id, wrapper)  # under a Monitor, as it trained
     rows, skills = [], []
     for episode in range(args.episodes):
         facts, used = episode_facts(model, env, args.seed + episode)
