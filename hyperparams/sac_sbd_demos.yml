@@ -1,16 +1,19 @@
-# The recipe of the Jaco primitives shipped with sb3-sbd: hyperparams/sac_sbd.yml (the paper's Table 3) plus
-# scripted demonstrations. Under the paper's recipe alone, 100k env steps taught no pick and no push (docs/results.md).
+# The first implementation's recipe of the Jaco primitives, now an option: hyperparams/sac_sbd.yml (the paper's
+# Table 3) plus scripted demonstrations. It removes the diversity: the demonstrations do not depend on z and the
+# anchoring pulls the actor back to them, so z stops mattering (docs/sac_sbd.md). On the first implementation's envs,
+# 100k env steps of the paper's recipe alone had taught no pick and no push (docs/results.md).
 # Here sb3_sbd.demonstrations.DemonstrationCallback seeds the replay buffer with 200 noisy episodes of the scripted
 # controller (sb3_sbd/envs/jaco/scripted.py), clones them into the actor, fits the critics to the clone, and pulls the
 # actor back towards the demonstrations before every rollout; the learning rate is 10x below the paper's because a
 # cloned grasp breaks under a few hundred actor steps at 3e-4 (measured, docs/results.md).
 #
-# The shipped primitives were trained before SACSBD followed the reference's training (issue 12): the settings below
-# keep what they were trained with (raw inputs, the paper's networks, no target clamp, the bonus on s'). Demonstrations
-# and input normalisation have not been measured together.
+# The first implementation's primitives were trained before SACSBD followed the reference's training (issue 12): the
+# settings below keep what they were trained with (raw inputs, the paper's networks, no target clamp, the bonus on
+# s'). Demonstrations and input normalisation have not been measured together.
 #
 #   rl_zoo3 train --algo sac_sbd --env JacoPick-v0 -conf hyperparams/sac_sbd_demos.yml
-#   bash examples/train_primitives.sh pick-right        # the same, as the shipped primitives were trained
+#   CONF=hyperparams/sac_sbd_demos.yml bash examples/train_primitives.sh pick-right    # the same, by the recipe script
+#   python examples/train_primitive.py --demonstrations sb3_sbd.envs.jaco.scripted.ScriptedPick   # from Python
 demos: &demos
   n_timesteps: !!float 3e4
   policy: 'MlpPolicy'

@@ -1,5 +1,6 @@
 """
-Reading the YAML files of RL Zoo run folders (``args.yml``, ``config.yml``) without constructing Python objects.
+Reading the YAML files of RL Zoo run folders (``args.yml``, ``config.yml``) and the Python expressions of RL Zoo
+hyperparameter files (``policy_kwargs: "dict(...)"``) without constructing Python objects or running code.
 
 RL Zoo writes them with ``yaml.dump``, which tags ordered dicts, tuples and any object it meets with ``!!python/...``
 tags, and reads them back with ``yaml.UnsafeLoader``, which imports and calls whatever a tag names. The loader here
@@ -9,11 +10,13 @@ a :class:`PythonTag` that records the tag and its plain content, so nothing is i
 
 from __future__ import annotations
 
+import ast
 import pathlib
 from dataclasses import dataclass
 from typing import Any
 
 import yaml
+from torch import nn
 
 _PYTHON_TAG = "tag:yaml.org,2002:python/"
 
@@ -68,3 +71,44 @@ def load_yaml(source: str | pathlib.Path) -> Any:
     except yaml.YAMLError as e:
         where = f"{source}" if isinstance(source, pathlib.Path) else "the YAML text"
         raise ValueError(f"{where} is not valid YAML: {e}") from None
+
+
+def read_python_value(text: str) -> Any:
+    """
+    The value of a Python expression of an RL Zoo hyperparameter file, such as
+    ``"dict(net_arch=dict(pi=[64, 64]), activation_fn=nn.ReLU)"``, which ``rl_zoo3 train`` passes to ``eval``. Read
+    here without running it: literals (numbers, strings, lists, tuples, dicts, True/False/None), ``dict(key=...)``
+    calls and ``torch.nn`` modules named ``nn.<Module>``.
+
+    :raises ValueError: for any other expression (a function call, a name, an operation), naming it
+    """
+    try:
+        return _python_value(ast.parse(text.strip(), mode="eval").body)
+    except SyntaxError as e:
+        raise ValueError(f"{text!r} is not a Python expression: {e.msg}") from None
+    except ValueError as e:
+        raise ValueError(
+            f"{text!r}: {e}; only literals, dict(key=...) and nn.<Module> are read (rl_zoo3 train runs any expression)"
+        ) from None
+
+
+def _python_value(node: ast.expr) -> Any:
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        if any(keyword.arg is None for keyword in node.keywords):
+            raise ValueError("dict(**...) is not read")
+        return {keyword.arg: _python_value(keyword.value) for keyword in node.keywords}
+    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "nn":
+        module = getattr(nn, node.attr, None)
+        if not (isinstance(module, type) and issubclass(module, nn.Module)):
+            raise ValueError(f"nn.{node.attr} is not a torch.nn module")
+        return module
+    if isinstance(node, (ast.List, ast.Tuple)):
+        items = [_python_value(item) for item in node.elts]
+        return items if isinstance(node, ast.List) else tuple(items)
+    if isinstance(node, ast.Dict) and None not in node.keys:  # (a None key is a ** entry, refused below)
+        pairs = zip(node.keys, node.values, strict=True)
+        return {_python_value(key): _python_value(value) for key, value in pairs}  # type: ignore[arg-type]
+    try:
+        return ast.literal_eval(node)  # numbers (also negative), strings, sets, ...
+    except ValueError:
+        raise ValueError(f"{ast.unparse(node)!r} is not a literal") from None

@@ -1,6 +1,7 @@
 """
 What RL Zoo needs to know about sb3-sbd: the algorithm names it adds to ``rl_zoo3.ALGOS`` and their default
-hyperparameter files.
+hyperparameter files; and what sb3-sbd reads of RL Zoo's files: run folders (:func:`read_run`) and one env's
+entry of a hyperparameter file (:func:`read_entry`), to train by it from Python.
 
 rl_zoo3 checks ``--algo`` against ``ALGOS`` before it imports ``--gym-packages``, and reads the default config from
 its own package folder, so neither can be reached from the command line. ``sb3_sbd_zoo_hook`` (installed with a
@@ -21,7 +22,7 @@ from typing import Any
 
 from sb3_sbd import checkpoints
 from sb3_sbd.sac_sbd import SACSBD
-from sb3_sbd.safe_yaml import load_yaml
+from sb3_sbd.safe_yaml import load_yaml, read_python_value
 from sb3_sbd.save_util import training_progress
 from sb3_sbd.two_level import JointSBD
 
@@ -112,6 +113,84 @@ def _yaml_dict(path: pathlib.Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ValueError(f"{path} is not a YAML mapping")
     return data
+
+
+@dataclass(frozen=True)
+class ZooEntry:
+    """
+    One env's entry of an RL Zoo hyperparameter file, split as ``rl_zoo3 train`` splits it.
+
+    :param model_kwargs: the algorithm's keyword arguments, ``policy`` included (``SACSBD(env=env, **model_kwargs)``),
+        with ``train_freq: [1, "episode"]`` as a tuple and the ``"dict(...)"`` strings of ``policy_kwargs`` and
+        ``replay_buffer_kwargs`` read
+    :param env_kwargs: the env's arguments (``gym.make(env_id, **env_kwargs)``)
+    :param monitor_kwargs: the ``Monitor``'s arguments
+    :param callbacks: the ``callback`` entries, not built: (dotted class name, keyword arguments) each
+    :param n_timesteps: the training budget
+    """
+
+    model_kwargs: dict[str, Any]
+    env_kwargs: dict[str, Any]
+    monitor_kwargs: dict[str, Any]
+    callbacks: list[tuple[str, dict[str, Any]]]
+    n_timesteps: int
+
+
+#: Entries that ``rl_zoo3 train`` turns into wrappers or extra envs, which :func:`read_entry` does not build.
+_ZOO_ONLY_KEYS = ("n_envs", "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "noise_type")
+
+
+def read_entry(config: str | pathlib.Path, env_id: str) -> ZooEntry:
+    """
+    The settings that ``rl_zoo3 train --env <env_id> -conf <config>`` trains with, to build the model in Python:
+    the file's entry for ``env_id``, or its ``default`` entry where it has no such entry (as rl_zoo3 does). The
+    file is read as plain data and its ``"dict(...)"`` strings without running them
+    (:func:`sb3_sbd.safe_yaml.read_python_value`).
+
+    :param config: an RL Zoo hyperparameter file, e.g. :func:`default_config` of ``"sac_sbd"``
+    :param env_id: the env to train
+    :raises ValueError: when the file has neither an entry for ``env_id`` nor a ``default`` one, or when the entry
+        asks for what only ``rl_zoo3 train`` builds (several envs, VecNormalize, wrappers, action noise)
+    """
+    config = pathlib.Path(config)
+    entries = _yaml_dict(config)
+    if env_id not in entries and "default" not in entries:
+        raise ValueError(f"{config} has no entry for {env_id} and no default entry; its entries: {', '.join(entries)}")
+    entry = dict(entries[env_id] if env_id in entries else entries["default"])
+    zoo_only = [key for key in _ZOO_ONLY_KEYS if key in entry]
+    if zoo_only:
+        raise ValueError(f"The entry of {env_id} in {config} sets {', '.join(zoo_only)}: train it with rl_zoo3 train")
+    n_timesteps = int(entry.pop("n_timesteps"))
+    env_kwargs = dict(entry.pop("env_kwargs", None) or {})
+    monitor_kwargs = _python_dict("monitor_kwargs", entry.pop("monitor_kwargs", None))
+    callbacks = [_callback_spec(item) for item in _as_list(entry.pop("callback", None))]
+    for key in ("policy_kwargs", "replay_buffer_kwargs"):
+        if key in entry:
+            entry[key] = _python_dict(key, entry[key])
+    if isinstance(entry.get("train_freq"), list):
+        entry["train_freq"] = tuple(entry["train_freq"])
+    return ZooEntry(entry, env_kwargs, monitor_kwargs, callbacks, n_timesteps)
+
+
+def _python_dict(key: str, value: Any) -> dict[str, Any]:
+    value = read_python_value(value) if isinstance(value, str) else value
+    if not isinstance(value, dict | None):
+        raise ValueError(f"{key} must be a dict, got {value!r}")
+    return dict(value or {})
+
+
+def _as_list(value: Any) -> list[Any]:
+    return [] if value is None else value if isinstance(value, list) else [value]
+
+
+def _callback_spec(item: Any) -> tuple[str, dict[str, Any]]:
+    """A ``callback`` item: ``pkg.Class`` or ``{pkg.Class: {keyword: value}}``."""
+    if isinstance(item, str):
+        return item, {}
+    if isinstance(item, dict) and len(item) == 1:
+        ((name, kwargs),) = item.items()
+        return name, dict(kwargs or {})
+    raise ValueError(f"A callback entry is a dotted class name or one {{name: keywords}} mapping, got {item!r}")
 
 
 def register_algos(utils_module: ModuleType | None = None) -> None:

@@ -89,3 +89,25 @@ def test_recipe_script_trains_through_the_recipe_command(tmp_path):
     result = subprocess.run(["bash", str(script), "fly"], env=env, capture_output=True, text=True, timeout=120)
     assert result.returncode != 0
     assert "fly failed: No recipe for 'jaco/fly'" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("settings", "expected"),
+    [({}, []), ({"STEPS": "30000", "SAVE_FREQ": "5000"}, ["-n", "30000", "--save-freq", "5000"])],
+)
+def test_recipe_script_takes_the_recipes_budget_unless_told(tmp_path, settings, expected):
+    """Without STEPS the run takes the recipe's n_timesteps (300k); CONF comes last, so that rl_zoo3 takes it."""
+    stub = tmp_path / "bin" / "python"  # stands in for python: prints the arguments the script gives it
+    stub.parent.mkdir()
+    stub.write_text('#!/usr/bin/env bash\necho "$@"\n')
+    stub.chmod(0o755)
+    log = tmp_path / "log"
+    env = {**os.environ, **settings, "LOG": str(log), "CONF": "my.yml", "PATH": f"{stub.parent}:{os.environ['PATH']}"}
+    env = {key: value for key, value in env.items() if key in settings or key not in ("STEPS", "SAVE_FREQ")}
+    script = ROOT / "examples" / "train_primitives.sh"
+    result = subprocess.run(["bash", str(script), "push-left-div0"], env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    argv = (log / "push-left-div0.log").read_text().split()
+    start = ["-m", "sb3_sbd", "recipes", "train", "jaco/push-left-div0", "-f", f"{log}/push-left-div0", "--seed", "0"]
+    assert argv == [*start, "--eval-freq", "20000", "--eval-episodes", "10", *expected, "-conf", "my.yml"]
+    assert result.stdout.startswith("push-left-div0 done (")

@@ -19,7 +19,7 @@ from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive
 from sb3_sbd.evaluation import primitive_training_steps
 from sb3_sbd.primitives import shipped
 from sb3_sbd.primitives.ship import ship
-from sb3_sbd.safe_yaml import PythonTag, load_yaml
+from sb3_sbd.safe_yaml import PythonTag, load_yaml, read_python_value
 from sb3_sbd.table import charged_steps
 from sb3_sbd.zoo import read_run
 
@@ -156,6 +156,27 @@ def test_run_yaml_is_read_as_plain_data(tmp_path):
     assert load_yaml(yaml.dump(OrderedDict([("a", OrderedDict([("b", 1)]))]))) == {"a": {"b": 1}}
     with pytest.raises(ValueError, match="is not valid YAML"):
         load_yaml("a: [1")
+
+
+def test_hyperparameter_expressions_are_read_without_running_them(tmp_path):
+    text = "dict(net_arch=dict(pi=[64, 64], qf=[128]), activation_fn=nn.Tanh, log_std_init=-3, keys=('a', None))"
+    assert read_python_value(text) == {
+        "net_arch": {"pi": [64, 64], "qf": [128]},
+        "activation_fn": th.nn.Tanh,
+        "log_std_init": -3,
+        "keys": ("a", None),
+    }
+    assert read_python_value(" {'gamma': 0.9, 'clip': True} ") == {"gamma": 0.9, "clip": True}
+    flag = tmp_path / "flag"
+    with pytest.raises(ValueError, match=r"is not a literal; only literals, dict\(key=\.\.\.\) and nn\.<Module> are read"):
+        read_python_value(f"dict(a=open('{flag}', 'w'))")
+    assert not flag.exists()
+    with pytest.raises(ValueError, match=r"nn\.functional is not a torch\.nn module"):
+        read_python_value("dict(activation_fn=nn.functional)")
+    with pytest.raises(ValueError, match=r"dict\(\*\*\.\.\.\) is not read"):
+        read_python_value("dict(**kwargs)")
+    with pytest.raises(ValueError, match="is not a Python expression"):
+        read_python_value("dict(a=")
 
 
 def test_shipped_name_is_not_shadowed_by_a_local_file(tmp_path, monkeypatch, model_zip):

@@ -5,11 +5,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import pytest
+import toy_envs  # noqa: F401  (registers PointReach-v0)
 import yaml
 
+from sb3_sbd import SACSBD
 from sb3_sbd.envs import ENV_IDS
-from sb3_sbd.zoo import ZOO_ALGOS, default_config, register_algos
+from sb3_sbd.zoo import ZOO_ALGOS, default_config, read_entry, register_algos
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
 
@@ -28,6 +31,66 @@ def test_default_config_covers_every_env_and_the_papers_settings():
         assert params["gamma"] == 0.99 and params["tau"] == 0.005, env_id
         assert params["train_freq"] == [1, "episode"] and params["gradient_steps"] == 50, env_id
         assert params["diversity_coef"] == (0.01 if env_id == "JacoPick-v0" else 0.1), env_id
+
+
+ENTRIES = """
+default: &defaults
+  n_timesteps: !!float 1e3
+  policy: MlpPolicy
+  train_freq: [1, "episode"]
+  gradient_steps: 2
+  callback: sb3_sbd.checkpoints.ResumableCheckpointCallback
+PointReach-v0:
+  <<: *defaults
+  learning_rate: !!float 1e-3
+  policy_kwargs: "dict(normalize_observations=False, net_arch=dict(pi=[16], qf=[16, 16]))"
+  monitor_kwargs: dict(info_keywords=('is_success',))
+  env_kwargs:
+    max_steps: 10
+  callback:
+    - sb3_sbd.demonstrations.DemonstrationCallback:
+        controller: toy_envs.PointReach
+        episodes: 2
+Pendulum-v1:
+  <<: *defaults
+  normalize: true
+"""
+
+
+def test_read_entry_splits_an_entry_as_rl_zoo_does(tmp_path):
+    config = tmp_path / "sac_sbd.yml"
+    config.write_text(ENTRIES)
+    entry = read_entry(config, "PointReach-v0")
+    assert entry.n_timesteps == 1000 and entry.env_kwargs == {"max_steps": 10}
+    assert entry.monitor_kwargs == {"info_keywords": ("is_success",)}
+    assert entry.callbacks == [
+        ("sb3_sbd.demonstrations.DemonstrationCallback", {"controller": "toy_envs.PointReach", "episodes": 2})
+    ]
+    assert entry.model_kwargs == {
+        "policy": "MlpPolicy",
+        "train_freq": (1, "episode"),
+        "gradient_steps": 2,
+        "learning_rate": 1e-3,
+        "policy_kwargs": {"normalize_observations": False, "net_arch": {"pi": [16], "qf": [16, 16]}},
+    }
+    model = SACSBD(env=gym.make("PointReach-v0", **entry.env_kwargs), **entry.model_kwargs)
+    assert model.train_freq.unit.value == "episode" and model.policy.actor.latent_pi[0].out_features == 16
+    default = read_entry(config, "MountainCarContinuous-v0")
+    assert default.callbacks == [("sb3_sbd.checkpoints.ResumableCheckpointCallback", {})], "the default entry"
+    assert default.model_kwargs["gradient_steps"] == 2 and default.env_kwargs == default.monitor_kwargs == {}
+    with pytest.raises(ValueError, match=r"The entry of Pendulum-v1 in .* sets normalize: train it with rl_zoo3 train"):
+        read_entry(config, "Pendulum-v1")
+
+
+def test_read_entry_of_an_env_the_file_does_not_hold():
+    demos = default_config("sac_sbd").with_name("sac_sbd_demos.yml")
+    with pytest.raises(
+        ValueError,
+        match=r"sac_sbd_demos\.yml has no entry for AntMoveUp-v0 and no default entry; its entries: demos, JacoPick-v0",
+    ):
+        read_entry(demos, "AntMoveUp-v0")
+    for env_id in ENV_IDS:  # every entry of the default config reads
+        assert read_entry(default_config("sac_sbd"), env_id).n_timesteps >= 300_000, env_id
 
 
 def test_register_algos_from_python():
