@@ -9,9 +9,10 @@ import toy_envs  # noqa: F401  (registers PointReach-v0)
 import yaml
 
 from sb3_sbd import SACSBD, FrozenPrimitive
+from sb3_sbd.zoo import hyperparams_dir
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
-HYPERPARAMS = EXAMPLES.parent / "hyperparams"
+HYPERPARAMS = EXAMPLES.parent / "hyperparams"  # the repository's files, read here without the package's code
 
 
 def load_example(name: str):
@@ -41,7 +42,7 @@ def test_train_primitive_trains_by_the_papers_recipe(tmp_path, capsys, monkeypat
     script = load_example("train_primitive")
     assert script.main(["--timesteps", "100", "--eval-episodes", "1", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert f"with the settings of {HYPERPARAMS / 'sac_sbd.yml'}, 100 steps" in out and "(1 episodes)" in out
+    assert f"with the settings of {hyperparams_dir() / 'sac_sbd.yml'}, 100 steps" in out and "(1 episodes)" in out
     assert f"next: python examples/compose.py --primitive right={tmp_path / 'primitive.npz'}" in out
     (model,) = models
     assert (
@@ -95,7 +96,7 @@ def test_train_primitive_with_demonstrations(tmp_path, capsys, monkeypatch):
     controller = "sb3_sbd.envs.jaco.scripted.ScriptedPush"
     argv = ["--env", "JacoPush-v0", "--demonstrations", controller, "--timesteps", "100", "--eval-episodes", "1"]
     assert script.main([*argv, "--out", str(tmp_path)]) == 0
-    assert f"with the settings of {HYPERPARAMS / 'sac_sbd_demos.yml'}" in capsys.readouterr().out
+    assert f"with the settings of {hyperparams_dir() / 'sac_sbd_demos.yml'}" in capsys.readouterr().out
     (model,) = models
     assert model.learning_rate == entry["learning_rate"] == 3e-5 and model.bonus_on == entry["bonus_on"]
     assert not model.policy.normalize_observations, "the entry's policy_kwargs"
