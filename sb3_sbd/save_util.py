@@ -167,3 +167,34 @@ def training_progress(path: str | pathlib.Path) -> tuple[int | None, int | None]
         reached if isinstance(reached, int) and not isinstance(reached, bool) else None,
         target if isinstance(target, int) and not isinstance(target, bool) else None,
     )
+
+
+def read_json_manifest(path: pathlib.Path, kind: str, kinds: str, missing_ok: bool = False) -> dict[str, dict[str, Any]]:
+    """
+    A manifest of shipped files (primitives, meta policies): a JSON object of entries.
+
+    :param path: the manifest
+    :param kind: what its entries are, for the messages (``"primitive"``, ``"meta policy"``)
+    :param kinds: the plural of ``kind``
+    :param missing_ok: return an empty manifest when the file does not exist (a ship command starting a new folder)
+    :raises FileNotFoundError: when the manifest is missing (the package's: the installation is incomplete)
+    :raises ValueError: when it is not a JSON object of entries
+    """
+    if not path.is_file():
+        if missing_ok:
+            return {}
+        raise FileNotFoundError(f"The manifest of the shipped {kinds} is missing: {path} (reinstall sb3-sbd)")
+    try:
+        manifest = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"The manifest {path} is not valid JSON: {e}") from None
+    if not isinstance(manifest, dict) or not all(isinstance(entry, dict) for entry in manifest.values()):
+        raise ValueError(f"The manifest {path} is not a JSON object of {kind} entries")
+    return manifest
+
+
+def write_manifest_entry(path: pathlib.Path, key: str, entry: dict[str, Any], kind: str, kinds: str) -> None:
+    """Add (or replace) one entry of a manifest (:func:`read_json_manifest`), written with its keys sorted."""
+    manifest = read_json_manifest(path, kind, kinds, missing_ok=True)
+    manifest[key] = entry
+    path.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")

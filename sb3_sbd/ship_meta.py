@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
-import json
 import pathlib
 import sys
 from collections.abc import Sequence
@@ -32,7 +31,8 @@ from sb3_sbd.evaluate_meta import evaluate_meta_policy
 from sb3_sbd.methods import check_task, get_method, hierarchical_kwargs, hyperparams, load_meta_run
 from sb3_sbd.primitives.ship import VERSIONED, effective_env_kwargs
 from sb3_sbd.primitives.shipped import file_sha256
-from sb3_sbd.shipped_meta import MODULAR_METHODS, meta_key, read_meta_manifest
+from sb3_sbd.save_util import write_manifest_entry
+from sb3_sbd.shipped_meta import MODULAR_METHODS, meta_key
 from sb3_sbd.zoo import read_run
 
 
@@ -129,9 +129,7 @@ def ship_meta(
         "versions": {"sb3-sbd": sb3_sbd.__version__, **{p: importlib.metadata.version(p) for p in VERSIONED}},
     }
     manifest_path = out_dir / shipped_meta.MANIFEST_NAME
-    manifest = read_meta_manifest(manifest_path, missing_ok=True)
-    manifest[key] = entry
-    manifest_path.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
+    write_manifest_entry(manifest_path, key, entry, "meta policy", "meta policies")
     return entry
 
 

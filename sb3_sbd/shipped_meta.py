@@ -10,7 +10,6 @@ come from and the evaluation they were shipped with (``python -m sb3_sbd ship_me
 
 from __future__ import annotations
 
-import json
 import pathlib
 import re
 from typing import Any
@@ -18,6 +17,7 @@ from typing import Any
 from sb3_sbd.frozen_meta import FrozenMetaPolicy
 from sb3_sbd.methods import METHODS, check_task, get_method
 from sb3_sbd.primitives.shipped import file_sha256
+from sb3_sbd.save_util import read_json_manifest
 
 #: Folder of the shipped meta policy files and their manifest.
 META_DIR = pathlib.Path(__file__).parent / "assets" / "meta"
@@ -51,18 +51,7 @@ def read_meta_manifest(path: pathlib.Path | None = None, missing_ok: bool = Fals
     :raises FileNotFoundError: when the manifest is missing (the package's: the installation is incomplete)
     :raises ValueError: when it is not a JSON object of entries
     """
-    path = path or META_DIR / MANIFEST_NAME
-    if not path.is_file():
-        if missing_ok:
-            return {}
-        raise FileNotFoundError(f"The manifest of the shipped meta policies is missing: {path} (reinstall sb3-sbd)")
-    try:
-        manifest = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"The manifest {path} is not valid JSON: {e}") from None
-    if not isinstance(manifest, dict) or not all(isinstance(entry, dict) for entry in manifest.values()):
-        raise ValueError(f"The manifest {path} is not a JSON object of meta policy entries")
-    return manifest
+    return read_json_manifest(path or META_DIR / MANIFEST_NAME, "meta policy", "meta policies", missing_ok)
 
 
 def shipped_meta_policies() -> list[tuple[str, str]]:

@@ -30,9 +30,9 @@ from sb3_sbd.diversity import probe, probed_parts
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
 from sb3_sbd.primitives.frozen import FrozenPrimitive
-from sb3_sbd.primitives.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256, read_manifest
+from sb3_sbd.primitives.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256
 from sb3_sbd.recipes import check_run
-from sb3_sbd.save_util import read_zip_json
+from sb3_sbd.save_util import read_zip_json, write_manifest_entry
 from sb3_sbd.zoo import read_run
 
 VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy")
@@ -144,9 +144,7 @@ def ship(
         "versions": {"sb3-sbd": sb3_sbd.__version__, **{p: importlib.metadata.version(p) for p in VERSIONED}},
     }
     manifest_path = out_dir / MANIFEST.name
-    manifest = read_manifest(manifest_path, missing_ok=True)
-    manifest[name] = entry
-    manifest_path.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
+    write_manifest_entry(manifest_path, name, entry, "primitive", "primitives")
     return entry
 
 

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import hashlib
-import json
 import pathlib
 from typing import Any
 
 from sb3_sbd.primitives.frozen import FrozenPrimitive
+from sb3_sbd.save_util import read_json_manifest
 
 #: Folder of the shipped primitive files and their manifest.
 PRIMITIVES_DIR = pathlib.Path(__file__).parents[1] / "assets" / "primitives"
@@ -27,18 +27,7 @@ def read_manifest(path: pathlib.Path | None = None, missing_ok: bool = False) ->
     :raises FileNotFoundError: when the manifest is missing (the package's: the installation is incomplete)
     :raises ValueError: when it is not a JSON object of entries
     """
-    path = path or MANIFEST
-    if not path.is_file():
-        if missing_ok:
-            return {}
-        raise FileNotFoundError(f"The manifest of the shipped primitives is missing: {path} (reinstall sb3-sbd)")
-    try:
-        manifest = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"The manifest {path} is not valid JSON: {e}") from None
-    if not isinstance(manifest, dict) or not all(isinstance(entry, dict) for entry in manifest.values()):
-        raise ValueError(f"The manifest {path} is not a JSON object of primitive entries")
-    return manifest
+    return read_json_manifest(path or MANIFEST, "primitive", "primitives", missing_ok)
 
 
 def shipped_primitives() -> list[str]:
