@@ -16,7 +16,7 @@ from typing import Any
 
 from sb3_sbd.frozen_meta import FrozenMetaPolicy
 from sb3_sbd.methods import METHODS, check_task, get_method
-from sb3_sbd.primitives.shipped import file_sha256
+from sb3_sbd.primitives.shipped import checked_file
 from sb3_sbd.save_util import read_json_manifest
 
 #: Folder of the shipped meta policy files and their manifest.
@@ -77,17 +77,7 @@ def shipped_meta_entry(task: str, method: str) -> dict[str, Any]:
 def meta_policy_path(task: str, method: str) -> pathlib.Path:
     """Path of a shipped meta policy's ``.npz``, checked against its manifest entry (file present, checksum equal)."""
     key, entry = meta_key(task, method), shipped_meta_entry(task, method)
-    if not isinstance(entry.get("file"), str) or not isinstance(entry.get("sha256"), str):
-        raise ValueError(f"The manifest entry of {key!r} lacks its file or sha256")
-    root = META_DIR.resolve()
-    path = (root / entry["file"]).resolve()
-    if not path.is_relative_to(root):
-        raise ValueError(f"The manifest entry of {key!r} names {entry['file']!r}, which is outside {root}")
-    if not path.is_file():
-        raise FileNotFoundError(f"The meta policy {key!r} is listed in the manifest but {path} is missing")
-    if file_sha256(path) != entry["sha256"]:
-        raise ValueError(f"{path} does not match its manifest entry (checksum differs): the file is corrupt or stale")
-    return path
+    return checked_file(META_DIR, entry, key, f"The meta policy {key!r}")
 
 
 def load_shipped_meta_policy(task: str, method: str) -> FrozenMetaPolicy:

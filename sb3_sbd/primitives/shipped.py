@@ -45,17 +45,32 @@ def _checked(name: str) -> tuple[pathlib.Path, dict[str, Any]]:
     if name not in manifest:
         raise KeyError(f"No shipped primitive {name!r}; shipped: {sorted(manifest) or 'none'}")
     entry = manifest[name]
+    return checked_file(PRIMITIVES_DIR, entry, name, f"Shipped primitive {name!r}"), entry
+
+
+def checked_file(folder: pathlib.Path, entry: dict[str, Any], key: str, label: str) -> pathlib.Path:
+    """
+    The file a manifest entry names (shipped primitives, meta policies), checked: inside ``folder``, present, and
+    with the entry's checksum.
+
+    :param folder: the folder of the shipped files the manifest describes
+    :param entry: the manifest entry (its ``file`` and ``sha256``)
+    :param key: the entry's key in the manifest, for the messages
+    :param label: how a message names the shipped thing (``"Shipped primitive 'jaco/pick-right'"``)
+    :raises ValueError: for an entry without file or checksum, a file outside ``folder`` or a checksum that differs
+    :raises FileNotFoundError: when the file is missing
+    """
     if not isinstance(entry.get("file"), str) or not isinstance(entry.get("sha256"), str):
-        raise ValueError(f"The manifest entry of {name!r} lacks its file or sha256")
-    root = PRIMITIVES_DIR.resolve()
+        raise ValueError(f"The manifest entry of {key!r} lacks its file or sha256")
+    root = folder.resolve()
     path = (root / entry["file"]).resolve()
     if not path.is_relative_to(root):
-        raise ValueError(f"The manifest entry of {name!r} names {entry['file']!r}, which is outside {root}")
+        raise ValueError(f"The manifest entry of {key!r} names {entry['file']!r}, which is outside {root}")
     if not path.is_file():
-        raise FileNotFoundError(f"Shipped primitive {name!r} is listed in the manifest but {path} is missing")
+        raise FileNotFoundError(f"{label} is listed in the manifest but {path} is missing")
     if file_sha256(path) != entry["sha256"]:
         raise ValueError(f"{path} does not match its manifest entry (checksum differs): the file is corrupt or stale")
-    return path, entry
+    return path
 
 
 def load_primitive(name: str) -> FrozenPrimitive:
