@@ -341,11 +341,12 @@ def check_run(method: str, task: str, run: pathlib.Path) -> None:
         assert env_id == task and env.action_space.contains(meta.predict(obs, deterministic=True)[0])
         with pytest.raises(FileNotFoundError, match=r"nope\.zip is missing; the run's checkpoints"):
             load_meta_run(run, "nope.zip")
-        if task.startswith("Jaco"):
-            out = io.StringIO()
-            with contextlib.redirect_stdout(out):
-                assert cli.main(["composed_stages", str(run), "--episodes", "1"]) == 0
-            assert "| success |" in out.getvalue() and "agent 1:" in out.getvalue()
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            assert cli.main(["composed_stages", str(run), "--episodes", "1"]) == 0
+        assert "| success |" in out.getvalue() and "agent 1:" in out.getvalue()
+        if task == "AntPush-v0":
+            assert "| box moved 1 m | box turned |" in out.getvalue()
         return
     env = gym.make(task)
     obs, _ = env.reset(seed=0)

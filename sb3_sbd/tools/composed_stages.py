@@ -1,9 +1,12 @@
 """
-Which stage of a composed Jaco task fails: run a trained meta policy (an RL Zoo run of `python -m sb3_sbd.methods
+Which stage of a composed task fails: run a trained meta policy (an RL Zoo run of `python -m sb3_sbd.methods
 train modular-sbd|modular <task>`) deterministically and print, over the episodes, how often each stage was reached
-and what the arms did. Pick-Push-Place: block lifted 5 cm, container pushed within 4 cm of its destination, block
+and what the agents did. Pick-Push-Place: block lifted 5 cm, container pushed within 4 cm of its destination, block
 over the container (xy within 4 cm) at the end, success; Bar-Moving: bar lifted 7 cm, moved within 4 cm of the
-target in xy, success. Both: episodes with arm-arm contact, the share of steps each agent spent in each skill.
+target in xy, success; both: episodes with arm-arm contact. Ant Push: box moved 1 m towards the goal, box turned
+(final heading cos below the success test's 0.9), each part within 0.5 m of its goal at the end, which ant lagged
+(its part farther from its goal at the end), an ant fell, success. All: the share of steps each agent spent in each
+skill.
 With --z-usage (Modular-SBD): whether the meta policy uses z, i.e. the spread of its chosen z within an episode and
 its success with z forced to 0 on the same start states (sb3_sbd.evaluation.behavior_usage).
 
@@ -31,7 +34,13 @@ from sb3_sbd.methods import load_meta_run
 
 
 def episode_facts(model: Predictor, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:
+    """What one deterministic episode of ``model`` in ``env`` reached, and the skills it chose at each step."""
     core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
+    facts_of = ant_push_facts if hasattr(core, "ants") else jaco_facts
+    return facts_of(model, env, core, seed)
+
+
+def jaco_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[dict[str, bool], np.ndarray]:
     ppp = hasattr(core, "destination")
     obj_id = core.model.body("block" if ppp else "bar").id
     rest = scene.REST_HEIGHT["block" if ppp else "bar"]
@@ -49,6 +58,22 @@ def episode_facts(model: Predictor, env: gym.Env, seed: int) -> tuple[dict[str, 
         facts = {"lifted 7 cm": lift >= 0.07, "moved within 4 cm": math.dist(obj[:2], core.target[:2]) < 0.04}
     contact = any(info.get("arm_contact", False) for info in episode.infos)
     facts |= {"arm-arm contact": contact, "success": episode.success}
+    return facts, np.array([info["skills"] for info in episode.infos])
+
+
+def ant_push_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[dict[str, bool], np.ndarray]:
+    episode = run_episode(env, predictor_policy(model), seed)
+    start, last = episode.reset_info, episode.infos[-1]
+    parts = last["part_goal_distances"]
+    facts = {
+        "box moved 1 m": start["box_goal_distance"] - last["box_goal_distance"] > 1.0,
+        "box turned": last["box_heading_cos"] < core.success_cos,
+        "part 0 at goal": parts[0] < core.success_distance,
+        "part 1 at goal": parts[1] < core.success_distance,
+        "ant0 lagged": parts[0] > parts[1],
+        "ant fell": any(info["reward_fall"] < 0 for info in episode.infos),
+        "success": episode.success,
+    }
     return facts, np.array([info["skills"] for info in episode.infos])
 
 

@@ -122,8 +122,9 @@ class AntPushEnv(AntEnv):
             default_camera_config=default_camera_config,
             **kwargs,
         )
-        self._success_distance = success_distance
-        self._success_cos = success_cos
+        #: the success test's thresholds (read by the stage analysis of composed runs)
+        self.success_distance = success_distance
+        self.success_cos = success_cos
         #: per ant: whether its distance to its part has dropped below APPROACH_LATCH in this episode
         self._approached = np.zeros(2, dtype=bool)
         #: per ant: its approach potential, frozen at its value on the last step before the latch
@@ -211,7 +212,7 @@ class AntPushEnv(AntEnv):
         }
 
     def _step_rewards(self) -> dict[str, float]:
-        at_goal = self._part_goal_distances() < self._success_distance
+        at_goal = self._part_goal_distances() < self.success_distance
         terms = {
             "reward_heading": -HEADING_WEIGHT * (1.0 - self._heading_cos()),
             "reward_part0_at_goal": PART_AT_GOAL_REWARD * float(at_goal[0]),
@@ -223,8 +224,8 @@ class AntPushEnv(AntEnv):
         return terms
 
     def _is_success(self) -> bool:
-        near = bool(np.all(self._part_goal_distances() < self._success_distance))
-        return near and self._heading_cos() > self._success_cos
+        near = bool(np.all(self._part_goal_distances() < self.success_distance))
+        return near and self._heading_cos() > self.success_cos
 
     def _diagnostics(self) -> dict[str, Any]:
         return {
