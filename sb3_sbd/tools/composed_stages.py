@@ -1,14 +1,14 @@
 """
-Which stage of a composed task fails: run a trained meta policy (an RL Zoo run of `python -m sb3_sbd.methods
-train modular-sbd|modular <task>`) deterministically and print, over the episodes, how often each stage was reached
-and what the agents did. Pick-Push-Place: block lifted 5 cm, container pushed within 4 cm of its destination, block
-over the container (xy within 4 cm) at the end, success; Bar-Moving: bar lifted 7 cm, moved within 4 cm of the
-target in xy, success; both: episodes with arm-arm contact. Ant Push: box moved 1 m towards the goal, box turned
-(final heading cos below the success test's 0.9), each part within 0.5 m of its goal at the end, which ant lagged
-(its part farther from its goal at the end), an ant fell, success. All: the share of steps each agent spent in each
-skill.
-With --z-usage (Modular-SBD): whether the meta policy uses z, i.e. the spread of its chosen z within an episode and
-its success with z forced to 0 on the same start states (sb3_sbd.evaluation.behavior_usage).
+Which stage of a composed task fails: run a trained meta policy (an RL Zoo run of `python -m sb3_sbd.methods train
+modular-sbd|modular <task>`) deterministically and print, over the episodes, how often each stage was reached and
+what the agents did. Pick-Push-Place: block lifted 5 cm, container pushed within 4 cm of its destination, block
+touching the container's inside floor at the end (the success test's contact; the container is 26 cm wide), success;
+Bar-Moving: bar lifted 7 cm, moved within 4 cm of the target in xy, success; both: episodes with arm-arm contact.
+Ant Push: box moved 1 m towards the goal, box turned (final heading cos below the success test's 0.9), each part
+within 0.5 m of its goal at the end, which ant lagged (its part farther from its goal at the end), an ant fell,
+success. All: the share of steps each agent spent in each skill. With --z-usage (Modular-SBD): whether the meta
+policy uses z, i.e. the spread of its chosen z within an episode and its success with z forced to 0 on the same
+start states (sb3_sbd.evaluation.behavior_usage).
 
     python -m sb3_sbd composed_stages runs/results/modular-sbd/ppo/JacoPickPushPlace-v0_1 --episodes 20
 """
@@ -52,7 +52,7 @@ def jaco_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[di
         facts = {
             "lifted 5 cm": lift > 0.05,
             "container within 4 cm": math.dist(container[:2], core.destination[:2]) < 0.04,
-            "block over container": math.dist(obj[:2], container[:2]) < 0.04,
+            "block in container": core.contacts("block_in_container") > 0,
         }
     else:
         facts = {"lifted 7 cm": lift >= 0.07, "moved within 4 cm": math.dist(obj[:2], core.target[:2]) < 0.04}
