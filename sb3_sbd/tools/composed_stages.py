@@ -28,7 +28,7 @@ import numpy as np
 import sb3_sbd  # noqa: F401  (registers the envs)
 from sb3_sbd.composed_env import compose
 from sb3_sbd.envs.jaco import scene
-from sb3_sbd.episodes import Predictor, predictor_policy, run_episode
+from sb3_sbd.episodes import Episode, Predictor, predictor_policy, run_episode
 from sb3_sbd.evaluation import behavior_usage
 from sb3_sbd.methods import load_meta_run
 
@@ -37,10 +37,11 @@ def episode_facts(model: Predictor, env: gym.Env, seed: int) -> tuple[dict[str, 
     """What one deterministic episode of ``model`` in ``env`` reached, and the skills it chose at each step."""
     core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
     facts_of = ant_push_facts if hasattr(core, "ants") else jaco_facts
-    return facts_of(model, env, core, seed)
+    facts, episode = facts_of(model, env, core, seed)
+    return facts, np.array([info["skills"] for info in episode.infos])
 
 
-def jaco_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[dict[str, bool], np.ndarray]:
+def jaco_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[dict[str, bool], Episode]:
     ppp = hasattr(core, "destination")
     obj_id = core.model.body("block" if ppp else "bar").id
     rest = scene.REST_HEIGHT["block" if ppp else "bar"]
@@ -58,10 +59,10 @@ def jaco_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[di
         facts = {"lifted 7 cm": lift >= 0.07, "moved within 4 cm": math.dist(obj[:2], core.target[:2]) < 0.04}
     contact = any(info.get("arm_contact", False) for info in episode.infos)
     facts |= {"arm-arm contact": contact, "success": episode.success}
-    return facts, np.array([info["skills"] for info in episode.infos])
+    return facts, episode
 
 
-def ant_push_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[dict[str, bool], np.ndarray]:
+def ant_push_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[dict[str, bool], Episode]:
     episode = run_episode(env, predictor_policy(model), seed)
     start, last = episode.reset_info, episode.infos[-1]
     parts = last["part_goal_distances"]
@@ -74,7 +75,7 @@ def ant_push_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tupl
         "ant fell": any(info["reward_fall"] < 0 for info in episode.infos),
         "success": episode.success,
     }
-    return facts, np.array([info["skills"] for info in episode.infos])
+    return facts, episode
 
 
 def main(argv: Sequence[str] | None = None) -> int:
