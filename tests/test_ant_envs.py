@@ -478,7 +478,7 @@ def test_short_random_rollouts_stay_stable(env_id):
 
 def test_pickle_keeps_constructor_arguments():
     env = pickle.loads(pickle.dumps(gym.make("AntPush-v0", success_distance=0.3).unwrapped))
-    assert env._success_distance == 0.3 and [a.name for a in env.agents] == ["ant0", "ant1"]
+    assert env.success_distance == 0.3 and [a.name for a in env.agents] == ["ant0", "ant1"]
     move = pickle.loads(pickle.dumps(gym.make("AntMoveDown-v0", action_noise=False).unwrapped))
     assert move.direction == "down" and not move._action_noise
 
