@@ -11,6 +11,7 @@ import yaml
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
+from sb3_sbd.diversity import probed_parts
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.primitives import shipped
 from sb3_sbd.primitives.ship import effective_env_kwargs, ship
@@ -121,7 +122,9 @@ def test_every_shipped_primitive_loads_and_fits_its_env(name):
     assert pathlib.Path(shipped.primitive_path(name)).stat().st_size < 200_000
     if entry["demonstrations"] is None:  # learned from scratch: shipped with its diversity probe
         probe = entry["diversity"]
-        assert probe["latents"] == 5 and len(probe["start_seeds"]) == 5 and probe["object_across_z_m"] >= 0.0
+        assert probe["latents"] == 5 and len(probe["start_seeds"]) == 5
+        parts = probed_parts(entry["env_id"])  # Jaco: hand and object; Ant: torso
+        assert parts and all(probe[f"{part}_across_z_m"] >= 0.0 for part in parts), sorted(probe)
 
 
 #: What the package ships for the paper's Jaco tasks (docs/results.md says how each was trained).
