@@ -6,9 +6,9 @@
 #   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo.yml
 #
 # n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
-# and the success curves of sb3_sbd.evaluation count env steps. The Jaco tasks use the primitives shipped with
-# the package (names such as jaco/pick-right, see sb3_sbd.shipped_primitives()); the Ant paths are relative to the
-# working directory: `python examples/compose.py --env AntPush-v0` prints the rl_zoo3 commands that train them.
+# and the success curves of sb3_sbd.evaluation count env steps. Every task uses the primitives shipped with the
+# package (names such as jaco/pick-right or ant/up, see sb3_sbd.shipped_primitives()); a path to a primitive's
+# model zip works in their place.
 
 default: &defaults
   policy: sb3_sbd.policies.meta_policy.MetaPolicy
@@ -82,14 +82,14 @@ AntPush-v0:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:
         primitives:
           ant0:
-            - logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
-            - logs/primitives/ant-down/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
-            - logs/primitives/ant-left/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
-            - logs/primitives/ant-right/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+            - ant/up
+            - ant/down
+            - ant/left
+            - ant/right
           ant1:
-            - logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
-            - logs/primitives/ant-down/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
-            - logs/primitives/ant-left/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
-            - logs/primitives/ant-right/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+            - ant/up
+            - ant/down
+            - ant/left
+            - ant/right
         skill_interval: 5
     - sb3_sbd.wrappers.FlatHybridAction

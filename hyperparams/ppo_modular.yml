@@ -5,9 +5,9 @@
 #   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo_modular.yml
 #
 # n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
-# and the success curves of sb3_sbd.evaluation count env steps. The Jaco tasks use shipped primitives (names such
-# as jaco/pick-right-div0, see sb3_sbd.shipped_primitives()); the Ant paths are relative to the working directory:
-# `python examples/compose.py --modular --env AntPush-v0` prints the rl_zoo3 commands that train them.
+# and the success curves of sb3_sbd.evaluation count env steps. Every task uses shipped primitives, the diversity-0
+# twins (names such as jaco/pick-right-div0 or ant/up-div0, see sb3_sbd.shipped_primitives()); a path to a
+# primitive's model zip works in their place.
 
 default: &defaults
   policy: sb3_sbd.policies.meta_policy.MetaPolicy
@@ -81,14 +81,14 @@ AntPush-v0:
     - sb3_sbd.wrappers.HierarchicalSkillEnv:
         primitives:
           ant0:
-            - logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
-            - logs/primitives/ant-down-div0/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
-            - logs/primitives/ant-left-div0/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
-            - logs/primitives/ant-right-div0/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+            - ant/up-div0
+            - ant/down-div0
+            - ant/left-div0
+            - ant/right-div0
           ant1:
-            - logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
-            - logs/primitives/ant-down-div0/sac_sbd/AntMoveDown-v0_1/AntMoveDown-v0.zip
-            - logs/primitives/ant-left-div0/sac_sbd/AntMoveLeft-v0_1/AntMoveLeft-v0.zip
-            - logs/primitives/ant-right-div0/sac_sbd/AntMoveRight-v0_1/AntMoveRight-v0.zip
+            - ant/up-div0
+            - ant/down-div0
+            - ant/left-div0
+            - ant/right-div0
         skill_interval: 5
         behavior: false

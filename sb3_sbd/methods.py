@@ -27,7 +27,7 @@ import yaml
 
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.primitives import shipped_primitives
-from sb3_sbd.recipes import PrimitiveRecipe, command_line, find_recipe, name_of_folder
+from sb3_sbd.recipes import PrimitiveRecipe, command_line, find_recipe, log_folder, name_of_folder
 from sb3_sbd.zoo import hyperparams_dir, read_run
 from sb3_sbd.zoo import train as zoo_train
 
@@ -120,10 +120,13 @@ def primitive_available(primitive: str) -> bool:
 
 def primitive_recipe(path: str | pathlib.Path) -> tuple[PrimitiveRecipe, pathlib.Path] | None:
     """
-    The recipe of the primitive a yml file expects at ``path`` and the folder of its runs (``logs/primitives/ant-up``
-    for ``logs/primitives/ant-up/sac_sbd/...``, the layout of :func:`sb3_sbd.recipes.log_folder`), or None for a path
-    outside that layout.
+    The recipe of a primitive a yml file names and the folder its runs go to: for the name of a shipped primitive
+    (``ant/up``) its recipe and :func:`sb3_sbd.recipes.log_folder` (``logs/primitives/ant-up``); for a path of that
+    layout (``logs/primitives/ant-up/sac_sbd/...``) the recipe of its folder and the folder; else None.
     """
+    recipe = find_recipe(str(path))
+    if recipe is not None:
+        return recipe, log_folder(str(path))
     parts = pathlib.Path(path).parts
     if "primitives" not in parts[:-1]:
         return None
@@ -133,9 +136,18 @@ def primitive_recipe(path: str | pathlib.Path) -> tuple[PrimitiveRecipe, pathlib
 
 
 def primitive_command(path: str | pathlib.Path) -> str | None:
-    """The command that trains the primitive a yml file expects at ``path`` (see :func:`primitive_recipe`), or None."""
+    """
+    How to make the primitive a yml file names (see :func:`primitive_recipe`): the ``rl_zoo3 train`` command, and
+    for a shipped name the ``ship`` command after it; None without a recipe.
+    """
     found = primitive_recipe(path)
-    return None if found is None else found[0].command(found[1])
+    if found is None:
+        return None
+    recipe, folder = found
+    command = recipe.command(folder)
+    if find_recipe(str(path)) is not None:
+        command += f", then python -m sb3_sbd ship {folder}/sac_sbd/{recipe.env_id}_1 --name {path}"
+    return command
 
 
 def missing_primitives(method: str, task: str) -> list[str]:
@@ -145,22 +157,11 @@ def missing_primitives(method: str, task: str) -> list[str]:
 
 def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -> str:
     commands = {path: primitive_command(path) for path in missing}
-    known = list(dict.fromkeys(command for command in commands.values() if command))
     lines = [f"{get_method(method).label} on {task} needs primitives that do not exist: {', '.join(missing)}."]
-    if known:
+    if any(commands.values()):
         lines.append(f"Make them with `python -m sb3_sbd.methods primitives {method} {task}`, which runs:")
-        lines += [f"  {command}" for command in known]
-    for path in (path for path, command in commands.items() if not command):
-        if path.startswith("jaco/"):  # a shipped primitive's name: trained by the script, then shipped
-            name = path.removeprefix("jaco/")
-            recipe = find_recipe(path)
-            env_id = recipe.env_id if recipe else "<Env>"
-            lines.append(
-                f"  {path}: bash examples/train_primitives.sh {name}, then "
-                f"python -m sb3_sbd.ship runs/primitives/{name}/sac_sbd/{env_id}_1 --name {path}"
-            )
-        else:
-            lines.append(f"  {path}: train a SACSBD primitive for this agent and save it there")
+        lines += [f"  {command}" for command in dict.fromkeys(c for c in commands.values() if c)]
+    lines += [f"  {path}: train a SACSBD primitive for this agent and save it there" for path, c in commands.items() if not c]
     return "\n".join(lines)
 
 
@@ -282,6 +283,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     run = [*found[0].train_argv(found[1], hyperparams=args.hyperparams), *steps, *zoo_args]
                     print(command_line(run))
                     zoo_train(run)
+                    if find_recipe(path) is not None:  # a shipped name: composition finds it once it is shipped
+                        print(f"Ship it: python -m sb3_sbd ship {found[1]}/sac_sbd/{found[0].env_id}_<n> --name {path}")
         return 0
     missing = {(m, t): paths for m in methods for t in tasks if (paths := missing_primitives(m, t))}
     if missing:

@@ -23,6 +23,7 @@ from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, pr
 from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
 from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH
 from sb3_sbd.primitives import shipped
+from sb3_sbd.recipes import find_recipe
 from sb3_sbd.two_level import JointSBD
 
 TOY = "TwoPointReach-v0"
@@ -288,8 +289,8 @@ SMALL = {  # a few hundred steps, a little learning
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory) -> Iterator[pathlib.Path]:
     """
-    A working directory holding untrained primitives at the paths the modular methods' yml files name; shipped
-    names that are not shipped (the diversity-0 Jaco twins) are added, untrained, to a temporary shipped folder.
+    An empty working directory, with the shipped primitives in a temporary shipped folder; the names the modular
+    methods' yml files give that are not shipped are added there, untrained.
     """
     folder = tmp_path_factory.mktemp("runs")
     shipped_dir = tmp_path_factory.mktemp("shipped")
@@ -299,19 +300,18 @@ def workdir(tmp_path_factory) -> Iterator[pathlib.Path]:
         shutil.copy(shipped.PRIMITIVES_DIR / entry["file"], shipped_dir / entry["file"])
     for method in ("modular", "modular-sbd"):
         for task in TASKS:
-            for path in primitive_paths(hyperparams(method, task)):
-                if path.startswith("jaco/"):
-                    if path not in manifest:
-                        env_id = manifest[path.removesuffix("-div0")]["env_id"]
-                        file = shipped_dir / f"{path}.npz"
-                        FrozenPrimitive.from_model(SACSBD("MlpPolicy", env_id, diversity_coef=0.0)).save(file)
-                        manifest[path] = {**manifest[path.removesuffix("-div0")], "file": f"{path}.npz"}
-                        manifest[path]["sha256"] = shipped.file_sha256(file)
+            for name in primitive_paths(hyperparams(method, task)):
+                if name in manifest:
                     continue
-                target = folder / path
-                if not target.exists():
-                    diversity = 0.0 if "-div0" in path else 0.1
-                    SACSBD("MlpPolicy", gym.make(target.stem), diversity_coef=diversity).save(target)
+                recipe = find_recipe(name)
+                assert recipe is not None, f"{name}: the yml files name shipped primitives, each with a recipe"
+                file = shipped_dir / f"{name}.npz"
+                file.parent.mkdir(parents=True, exist_ok=True)
+                diversity = 0.1 if recipe.diversity_coef is None else recipe.diversity_coef
+                model = SACSBD("MlpPolicy", recipe.env_id, diversity_coef=diversity)
+                FrozenPrimitive.from_model(model).save(file)
+                manifest[name] = {"env_id": recipe.env_id, "agent": recipe.agent, "file": f"{name}.npz"}
+                manifest[name]["sha256"] = shipped.file_sha256(file)
     (shipped_dir / "manifest.json").write_text(json.dumps(manifest))
     patch = pytest.MonkeyPatch()
     patch.setattr(shipped, "PRIMITIVES_DIR", shipped_dir)
@@ -373,39 +373,46 @@ def test_unknown_names_list_the_valid_ones(capsys) -> None:
     assert "valid tasks: JacoPickPushPlace-v0, JacoBarMoving-v0, AntPush-v0" in capsys.readouterr().err
 
 
-def test_missing_primitives_say_which_command_makes_them(tmp_path: pathlib.Path, monkeypatch, capsys) -> None:
+@pytest.fixture
+def without_shipped_ants(monkeypatch) -> None:
+    """The shipped set without the Ant primitives, as if they had not been shipped."""
+    names = [name for name in shipped.shipped_primitives() if not name.startswith("ant/")]
+    monkeypatch.setattr(methods, "shipped_primitives", lambda: names)
+
+
+def test_missing_primitives_say_which_command_makes_them(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
     monkeypatch.chdir(tmp_path)
     assert main(["train", "modular", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
-    assert "logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip" in err
+    assert "needs primitives that do not exist: ant/up-div0, ant/down-div0, ant/left-div0, ant/right-div0" in err
     assert "python -m sb3_sbd.methods primitives modular AntPush-v0" in err
     expected = "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 --hyperparams diversity_coef:0.0"
-    assert f"{expected} -f logs/primitives/ant-up-div0 --seed 0" in err
+    ship = "python -m sb3_sbd ship logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1 --name ant/up-div0"
+    assert f"{expected} -f logs/primitives/ant-up-div0 --seed 0, then {ship}" in err
     assert not (tmp_path / "logs").exists(), "nothing was trained"
 
 
-def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path: pathlib.Path, monkeypatch) -> None:
+def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path, monkeypatch, capsys, without_shipped_ants):
     monkeypatch.chdir(tmp_path)
     assert main(["primitives", "modular-sbd", "AntPush-v0", "-n", "20", "--verbose", "0"]) == 0
-    assert methods.missing_primitives("modular-sbd", "AntPush-v0") == []
-    assert sorted(p.name for p in (tmp_path / "logs" / "primitives").iterdir()) == [
-        "ant-down",
-        "ant-left",
-        "ant-right",
-        "ant-up",
-    ]
+    for direction in ("Up", "Down", "Left", "Right"):
+        run = tmp_path / "logs" / "primitives" / f"ant-{direction.lower()}" / "sac_sbd" / f"AntMove{direction}-v0_1"
+        assert SACSBD.load(run / f"AntMove{direction}-v0.zip").diversity_coef == 0.1
+    out = capsys.readouterr().out
+    assert "Ship it: python -m sb3_sbd ship logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_<n> --name ant/up" in out
 
 
-def test_missing_shipped_primitive_says_how_to_make_it():
+def test_missing_primitive_says_how_to_make_it():
     from sb3_sbd.methods import missing_primitives_message
 
-    message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/fly-div0"])
-    assert "bash examples/train_primitives.sh fly-div0" in message
-    assert "python -m sb3_sbd.ship runs/primitives/fly-div0/sac_sbd/" in message and "--name jaco/fly-div0" in message
+    message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/push-left-div0", "mine/fly"])
+    train = "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --hyperparams diversity_coef:0.0"
+    assert f"{train} -f logs/primitives/jaco-push-left-div0 --seed 0, then python -m sb3_sbd ship" in message
+    assert "mine/fly: train a SACSBD primitive for this agent and save it there" in message
 
 
-def test_train_all_runs_what_it_can_then_says_what_it_skipped(tmp_path: pathlib.Path, monkeypatch, capsys) -> None:
-    monkeypatch.chdir(tmp_path)  # no Ant primitives here
+def test_train_all_runs_what_it_can_then_says_what_it_skipped(tmp_path, monkeypatch, capsys, without_shipped_ants):
+    monkeypatch.chdir(tmp_path)
     trained: list[list[str]] = []
     monkeypatch.setattr(methods, "zoo_train", trained.append)
     assert main(["train", "all", "AntPush-v0", "-n", "100"]) == 2

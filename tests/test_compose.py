@@ -72,23 +72,42 @@ def test_help_documents_every_option() -> None:
     assert "hyperparams/ppo.yml" in out and "T_low" in out
 
 
-def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys) -> None:
+@pytest.fixture
+def without_shipped_ants(monkeypatch) -> None:
+    """The shipped set without the Ant primitives, as if they had not been shipped."""
+    from sb3_sbd import methods
+
+    names = [name for name in sb3_sbd.shipped_primitives() if not name.startswith("ant/")]
+    monkeypatch.setattr(methods, "shipped_primitives", lambda: names)
+
+
+def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
     monkeypatch.chdir(tmp_path)
     assert compose.main(["--env", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
     assert "needs primitives that do not exist" in err
-    assert "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 -f logs/primitives/ant-up --seed 0" in err
+    assert "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 -f logs/primitives/ant-up --seed 0, then" in err
     assert compose.main(["--env", "AntPush-v0", "--modular"]) == 2
     assert "--hyperparams diversity_coef:0.0" in capsys.readouterr().err
 
 
-def test_missing_primitives_are_made_by_the_recipe_table(tmp_path, monkeypatch, capsys) -> None:
+def test_missing_primitives_are_made_by_the_recipe_table(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
     monkeypatch.chdir(tmp_path)
     monkeypatch.setitem(RECIPES, "ant/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
     assert compose.main(["--env", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
     assert RECIPES["ant/up"].command("logs/primitives/ant-up") in err
     assert "--env AntMove-v0 --env-kwargs" in err and "--env AntMoveUp-v0" not in err
+
+
+def test_ant_push_composes_the_shipped_primitives(tmp_path, capsys) -> None:
+    argv = ["--env", "AntPush-v0", "--timesteps", "40", "--n-steps", "40", "--batch-size", "40", "--eval-episodes", "1"]
+    argv += ["--log-dir", str(tmp_path)]
+    assert compose.main(argv) == 0
+    out = capsys.readouterr().out
+    skills = ["up", "down", "left", "right"]
+    assert f"Modular-SBD on AntPush-v0: skills {dict(ant0=skills, ant1=skills)}, T_low = 5, 40 meta steps" in out
+    assert "success rate:" in out and (tmp_path / "meta_policy.npz").is_file()
 
 
 @pytest.mark.parametrize("modular", [False, True])

@@ -20,13 +20,19 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 def test_every_primitive_the_modular_configs_name_has_a_recipe():
     for method in ("modular", "modular-sbd"):
         for task in TASKS:
-            for path in primitive_paths(hyperparams(method, task)):
-                found = find_recipe(path) if path.startswith("jaco/") else primitive_recipe(path)
-                assert found is not None, path
-                recipe = found if isinstance(found, PrimitiveRecipe) else found[0]
-                assert recipe.diversity_coef == (0.0 if "-div0" in path else None), path
-                if not path.startswith("jaco/"):  # logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip
-                    assert pathlib.Path(path).stem == recipe.env_id
+            for name in primitive_paths(hyperparams(method, task)):
+                recipe = find_recipe(name)
+                assert recipe is not None, name
+                assert recipe.diversity_coef == (0.0 if name.endswith("-div0") else None), name
+                assert primitive_recipe(name) == (recipe, pathlib.Path("logs", "primitives", name.replace("/", "-")))
+
+
+def test_a_run_path_in_the_recipe_layout_has_the_recipe_of_its_folder():
+    run = "logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip"
+    recipe, folder = primitive_recipe(run)
+    assert (recipe.env_id, recipe.diversity_coef, folder) == ("AntMoveUp-v0", 0.0, pathlib.Path("logs/primitives/ant-up-div0"))
+    assert methods.primitive_command(run) == recipe.command(folder), "a path is trained there, nothing to ship"
+    assert primitive_recipe("models/mine.zip") is None
 
 
 DEMONSTRATIONS = "sb3_sbd.demonstrations.DemonstrationCallback"
@@ -73,6 +79,7 @@ def test_method_runner_trains_missing_primitives_by_the_table(tmp_path, monkeypa
     monkeypatch.chdir(tmp_path)
     trained: list[list[str]] = []
     monkeypatch.setattr(methods, "zoo_train", trained.append)
+    monkeypatch.setattr(methods, "shipped_primitives", lambda: [])  # as if none were shipped
     monkeypatch.setitem(RECIPES, "ant/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
     assert methods.main(["primitives", "modular", "AntPush-v0", "--hyperparams", "gradient_steps:5"]) == 0
     up = trained[0]

@@ -141,10 +141,10 @@ def test_the_jaco_primitives_and_their_diversity_0_twins_are_shipped():
 
 
 def test_the_modular_configs_name_shipped_primitives():
-    from sb3_sbd.methods import hyperparams, primitive_available, primitive_paths
+    from sb3_sbd.methods import TASKS, hyperparams, primitive_available, primitive_paths
 
     for method in ("modular", "modular-sbd"):
-        for task in ("JacoPickPushPlace-v0", "JacoBarMoving-v0"):
+        for task in TASKS:
             assert all(primitive_available(p) for p in primitive_paths(hyperparams(method, task))), (method, task)
 
 
