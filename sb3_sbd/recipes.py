@@ -6,7 +6,7 @@ for missing primitives and ``python -m sb3_sbd ship`` read. A name ending in ``-
 is the same recipe with diversity 0, the Modular baseline's primitive.
 
     python -m sb3_sbd recipes                                     # the table
-    python -m sb3_sbd recipes train ant/up                        # into logs/primitives/ant-up, where ppo.yml looks
+    python -m sb3_sbd recipes train ant/up                        # into logs/primitives/ant-up
     python -m sb3_sbd recipes train jaco/push-left-div0 -f runs/primitives/push-left-div0 -n 30000
 
 ``train`` runs ``rl_zoo3 train`` in this process; arguments it does not know go to rl_zoo3 (the last of a repeated
@@ -99,7 +99,7 @@ def find_recipe(name: str) -> PrimitiveRecipe | None:
 
 
 def log_folder(name: str) -> pathlib.Path:
-    """Where ``recipes train`` puts a primitive's runs by default, the layout ppo.yml names: ``logs/primitives/ant-up``."""
+    """Where ``recipes train`` puts a primitive's runs by default: ``logs/primitives/ant-up``."""
     return pathlib.Path("logs") / "primitives" / name.replace("/", "-")
 
 

@@ -14,7 +14,7 @@ import sb3_sbd
 from sb3_sbd.diversity import probed_parts
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.primitives import shipped
-from sb3_sbd.primitives.ship import effective_env_kwargs, ship
+from sb3_sbd.primitives.ship import effective_env_kwargs, ship, training_seconds
 
 
 @pytest.fixture
@@ -29,6 +29,15 @@ def zoo_run(tmp_path):
     args = {"env": "JacoPick-v0", "seed": 3, "env_kwargs": None, "algo": "sac_sbd"}
     (run_dir / "JacoPick-v0" / "args.yml").write_text(yaml.dump(args))
     return run_dir
+
+
+def test_training_time_is_the_checkpoints_not_the_runs(tmp_path):
+    lines = ['#{"t_start": 0.0, "env_id": "AntMoveUp-v0"}', "r,l,t", "1.0,200,10.0", "1.0,150,20.0", "1.0,200,35.0"]
+    (tmp_path / "0.monitor.csv").write_text("\n".join(lines) + "\n")
+    assert training_seconds(tmp_path, 200) == 10.0
+    assert training_seconds(tmp_path, 300) == 20.0, "the first episode that ends at or after the checkpoint"
+    assert training_seconds(tmp_path, 10_000) == 35.0, "past the log's end: the run's time"
+    assert training_seconds(tmp_path / "nowhere", 200) is None
 
 
 def test_ship_writes_file_and_manifest(zoo_run, tmp_path, monkeypatch):

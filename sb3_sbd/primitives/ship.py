@@ -42,7 +42,7 @@ DIVERSITY_LATENTS, DIVERSITY_STARTS = 5, 5
 
 def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str, Any]:
     """
-    Env id, env kwargs, seed, model path, training time and demonstrations of an RL Zoo run folder.
+    Env id, env kwargs, seed, model path and demonstrations of an RL Zoo run folder.
 
     :param run_dir: the run folder
     :param checkpoint: a model file of the run other than its final one (e.g. ``rl_model_30000_steps.zip``)
@@ -51,17 +51,27 @@ def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str,
     run = read_run(run_dir, checkpoint)
     if checkpoint is None:
         run.check_finished()
-    monitors = sorted(run_dir.glob("*.monitor.csv"))
-    seconds = float(pd.read_csv(monitors[0], skiprows=1)["t"].iloc[-1]) if monitors else None
     return {
         "env_id": run.env_id,
         "env_kwargs": effective_env_kwargs(run.args, run.config),
         "seed": run.args.get("seed"),
         "model": run.model,
-        "seconds": seconds,
         "demonstrations": _demonstrations(run.config),
         "learning_rate": run.config.get("learning_rate"),
     }
+
+
+def training_seconds(run_dir: pathlib.Path, steps: int) -> float | None:
+    """
+    Wall-clock seconds the run took to reach ``steps`` env steps (a checkpoint's, not the run's end): the Monitor time
+    of the first episode that ends at or after it, or None without a Monitor log.
+    """
+    monitors = sorted(run_dir.glob("*.monitor.csv"))
+    if not monitors:
+        return None
+    episodes = pd.read_csv(monitors[0], skiprows=1)
+    reached = episodes["l"].cumsum() >= steps
+    return float(episodes["t"][reached].iloc[0] if reached.any() else episodes["t"].iloc[-1])
 
 
 def effective_env_kwargs(args: dict[str, Any], config: dict[str, Any]) -> dict[str, Any]:
@@ -134,7 +144,7 @@ def ship(
         "seed": facts["seed"],
         "learning_rate": _initial_learning_rate(facts["learning_rate"], facts["model"]),
         "demonstrations": facts["demonstrations"],
-        "training_time_s": facts["seconds"],
+        "training_time_s": training_seconds(run_dir, primitive.metadata["num_timesteps"]),
         "success_rate": result.mean,
         "success_std": result.std,
         "eval_episodes": result.n_episodes,
