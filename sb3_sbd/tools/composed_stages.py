@@ -64,9 +64,14 @@ def jaco_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[di
 
 def ant_push_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tuple[dict[str, bool], Episode]:
     episode = run_episode(env, predictor_policy(model), seed)
+    return ant_push_outcome(episode, core), episode
+
+
+def ant_push_outcome(episode: Episode, core: Any) -> dict[str, bool]:
+    """What an Ant Push episode reached: the box moved and turned, each part at its goal, a lag, a fall, success."""
     start, last = episode.reset_info, episode.infos[-1]
     parts = last["part_goal_distances"]
-    facts = {
+    return {
         "box moved 1 m": start["box_goal_distance"] - last["box_goal_distance"] > 1.0,
         "box turned": last["box_heading_cos"] < core.success_cos,
         "part 0 at goal": parts[0] < core.success_distance,
@@ -75,7 +80,13 @@ def ant_push_facts(model: Predictor, env: gym.Env, core: Any, seed: int) -> tupl
         "ant fell": any(info["reward_fall"] < 0 for info in episode.infos),
         "success": episode.success,
     }
-    return facts, episode
+
+
+def print_rates(rows: Sequence[dict[str, bool]]) -> None:
+    """A Markdown table of how often each fact held over the episodes."""
+    print("| " + " | ".join(rows[0]) + " |")
+    print("| " + " | ".join("---" for _ in rows[0]) + " |")
+    print("| " + " | ".join(f"{np.mean([row[key] for row in rows]):.2f}" for key in rows[0]) + " |")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -96,9 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows.append(facts)
         skills.append(used)
     print(f"{env_id}, {args.run_dir}, {args.episodes} deterministic episodes")
-    print("| " + " | ".join(rows[0]) + " |")
-    print("| " + " | ".join("---" for _ in rows[0]) + " |")
-    print("| " + " | ".join(f"{np.mean([row[key] for row in rows]):.2f}" for key in rows[0]) + " |")
+    print_rates(rows)
     steps = np.concatenate(skills)
     hierarchical = env.get_wrapper_attr("skill_names")
     for agent, names in enumerate(hierarchical):

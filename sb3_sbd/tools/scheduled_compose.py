@@ -6,12 +6,15 @@ a learned meta policy (z = 0 for every agent) and print the success rate and whe
   steps (or ``--switch`` steps have passed), then places; the left arm pushes throughout.
 - JacoBarMoving-v0: both arms pick until the bar has been 7 cm up for ``--hold`` steps (or ``--switch`` steps have
   passed), then both place towards the arm.
+- AntPush-v0: both ants walk right (+x, towards the goal) throughout, at the entry's T_low; it prints the stages of
+  ``composed_stages`` (box moved, turned, parts at their goals, which ant lagged, a fall).
 
 The primitives are those of the task's entry in hyperparams/ppo.yml (ppo_modular.yml with ``--modular``). A check
 of the skills, not a method of the paper.
 
     python -m sb3_sbd scheduled_compose --episodes 20
     python -m sb3_sbd scheduled_compose --env JacoBarMoving-v0 --modular    # the diversity-0 twins
+    python -m sb3_sbd scheduled_compose --env AntPush-v0 --episodes 100
 """
 
 from __future__ import annotations
@@ -30,9 +33,10 @@ import sb3_sbd
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.episodes import run_episode
 from sb3_sbd.methods import hierarchical_kwargs, hyperparams
+from sb3_sbd.tools.composed_stages import ant_push_outcome, print_rates
 
 #: The tasks it schedules; their primitives are those of the task's entry in hyperparams/ppo.yml (ppo_modular.yml).
-TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0")
+TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
 
 
 class Schedule:
@@ -74,11 +78,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     env = sb3_sbd.HierarchicalSkillEnv(
         gym.make(args.env),
         primitives,
-        skill_interval=1,
+        skill_interval=int(skills.get("skill_interval", 1)),
         behavior=False,
         allow_other_agents=skills.get("allow_other_agents", False),  # Bar-Moving's left arm runs right-arm primitives
     )
     core: Any = env.unwrapped  # the task's simulator state and goals, which gym.Env does not declare
+    if args.env == "AntPush-v0":
+        return push_right(args, primitives, env, core)
     bar_moving = args.env == "JacoBarMoving-v0"
     obj_id = core.model.body("bar" if bar_moving else "block").id
     successes, lifted, xy_errors, heights, switches = [], 0, [], [], []
@@ -102,6 +108,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"final bar: xy distance to the target {np.mean(xy_errors):.3f} m (max {np.max(xy_errors):.3f}), "
             f"height above it {np.mean(heights):.3f} m (min {np.min(heights):.3f}); success needs < 0.04 for both"
         )
+    return 0
+
+
+def push_right(args: argparse.Namespace, primitives: dict[str, list[str]], env: gym.Env, core: Any) -> int:
+    """Ant Push with both ants on their "right" skill (``ant/right``, Modular: ``ant/right-div0``) for whole episodes."""
+    name = "ant/right-div0" if args.modular else "ant/right"
+    right = np.array([names.index(name) for names in primitives.values()])
+    rows = [ant_push_outcome(run_episode(env, lambda _: right, seed=args.seed + k), core) for k in range(args.episodes)]
+    print(f"{args.env} {primitives}: both ants {name}, z = 0, {args.episodes} episodes")
+    print_rates(rows)
     return 0
 
 
