@@ -1,4 +1,4 @@
-"""Test-wide settings: offscreen rendering through EGL and one torch thread (the suite runs on 2 CPU cores)."""
+"""Test-wide settings (offscreen rendering through EGL, one torch thread: the suite runs on 2 CPU cores) and fixtures."""
 
 import os
 
@@ -6,6 +6,16 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import pytest
 import torch
 
 torch.set_num_threads(1)
+
+
+@pytest.fixture
+def without_shipped_ants(monkeypatch) -> None:
+    """The shipped set without the Ant primitives, as if they had not been shipped (what the method runner sees)."""
+    from sb3_sbd import methods
+
+    names = [name for name in methods.shipped_primitives() if not name.startswith("ant/")]
+    monkeypatch.setattr(methods, "shipped_primitives", lambda: names)

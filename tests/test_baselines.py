@@ -373,13 +373,6 @@ def test_unknown_names_list_the_valid_ones(capsys) -> None:
     assert "valid tasks: JacoPickPushPlace-v0, JacoBarMoving-v0, AntPush-v0" in capsys.readouterr().err
 
 
-@pytest.fixture
-def without_shipped_ants(monkeypatch) -> None:
-    """The shipped set without the Ant primitives, as if they had not been shipped."""
-    names = [name for name in shipped.shipped_primitives() if not name.startswith("ant/")]
-    monkeypatch.setattr(methods, "shipped_primitives", lambda: names)
-
-
 def test_missing_primitives_say_which_command_makes_them(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
     monkeypatch.chdir(tmp_path)
     assert main(["train", "modular", "AntPush-v0"]) == 2

@@ -72,15 +72,6 @@ def test_help_documents_every_option() -> None:
     assert "hyperparams/ppo.yml" in out and "T_low" in out
 
 
-@pytest.fixture
-def without_shipped_ants(monkeypatch) -> None:
-    """The shipped set without the Ant primitives, as if they had not been shipped."""
-    from sb3_sbd import methods
-
-    names = [name for name in sb3_sbd.shipped_primitives() if not name.startswith("ant/")]
-    monkeypatch.setattr(methods, "shipped_primitives", lambda: names)
-
-
 def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
     monkeypatch.chdir(tmp_path)
     assert compose.main(["--env", "AntPush-v0"]) == 2
