@@ -12,7 +12,14 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, RolloutReturn, Schedule, TrainFreq
+from stable_baselines3.common.type_aliases import (
+    GymEnv,
+    MaybeCallback,
+    ReplayBufferSamples,
+    RolloutReturn,
+    Schedule,
+    TrainFreq,
+)
 from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch.nn import functional as F
@@ -21,7 +28,8 @@ from sb3_sbd.buffers import LatentReplayBuffer
 from sb3_sbd.latent_space import append_latent, check_conditionable, latent_observation_space, latent_state, split_latent
 from sb3_sbd.policies.discriminator import Discriminator
 from sb3_sbd.policies.normalizer import EpisodeSums
-from sb3_sbd.policies.sac_policy import SACSBDPolicy
+from sb3_sbd.policies.sac_policy import SACSBDPolicy, use_fused_adam
+from sb3_sbd.policies.squashed_gaussian import sample_with_log_prob, supports_fast_sample
 from sb3_sbd.save_util import read_sacsbd_metadata
 from sb3_sbd.wrappers.latent import LatentVecEnv
 
@@ -90,6 +98,7 @@ class SACSBD(SAC):
     - the discriminator's loss ``-log q_phi(z | s)`` is added, times ``discriminator_loss_weight``, to the actor's
       loss of each SAC gradient step, on the actor's batch, and both take their optimizer step after one backward;
     - target Q values are clamped to ``+-1 / (1 - gamma)`` (``clamp_target_q``);
+    - the time limit is a terminal state (``timeout_as_terminal``);
     - the policy acts from the first step (``learning_starts=0``, no uniform-random warm-up).
 
     Two ways to give the bonus (``bonus_mode``):
@@ -116,6 +125,10 @@ class SACSBD(SAC):
         the Jaco pick, place-to-center and push primitives, 1 elsewhere). With Adam a constant weight changes the
         update only through Adam's epsilon.
     :param clamp_target_q: clamp the critics' target to ``+-1 / (1 - gamma)`` (the reference: +-100 at gamma 0.99)
+    :param timeout_as_terminal: treat the end of an episode by its time limit as a terminal state (no bootstrapping
+        through it), as the reference does (default); False bootstraps through truncation as SB3 does. It sets the
+        replay buffer's ``handle_timeout_termination`` to its negation. Models saved before this option existed
+        load with False, the semantics they were trained with.
     :param learning_starts: steps before the first update; before it SB3 acts uniformly at random (default 0: the
         policy acts from the first step and trains after the first rollout, as the reference)
     :param kwargs: every other argument of SB3's ``SAC`` (learning_rate, buffer_size, batch_size, train_freq, ...)
@@ -137,6 +150,7 @@ class SACSBD(SAC):
         discriminator_gradient_steps: float = 1.0,
         discriminator_loss_weight: float = 1.0,
         clamp_target_q: bool = True,
+        timeout_as_terminal: bool = True,
         learning_rate: float | Schedule = 3e-4,
         buffer_size: int = 100_000,
         learning_starts: int = 0,
@@ -164,6 +178,7 @@ class SACSBD(SAC):
         self.discriminator_gradient_steps = float(discriminator_gradient_steps)
         self.discriminator_loss_weight = float(discriminator_loss_weight)
         self.clamp_target_q = bool(clamp_target_q)
+        self.timeout_as_terminal = timeout_as_terminal
         # Fraction of a discriminator update owed (discriminator_gradient_steps < 1), carried across train() calls.
         self._discriminator_credit = 0.0
         self._episode_sums: EpisodeSums | None = None
@@ -202,6 +217,7 @@ class SACSBD(SAC):
         )
         check_conditionable(self.observation_space)
         self.latent_observation_space = latent_observation_space(self.observation_space, self.latent_dim)
+        self._apply_timeout_semantics()
         if self.replay_buffer is None:
             self.replay_buffer_class = self.replay_buffer_class or LatentReplayBuffer
             if self.diversity_coef > 0 and not issubclass(self.replay_buffer_class, LatentReplayBuffer):
@@ -220,9 +236,38 @@ class SACSBD(SAC):
                 **self.replay_buffer_kwargs,
             )
         super()._setup_model()
+        self._use_fused_adam()
         self._attach_bonus()
         if self.env is not None:
             self.env = self._wrap_latent(self.env)
+
+    def _apply_timeout_semantics(self) -> None:
+        """Set the replay buffer's ``handle_timeout_termination`` from ``timeout_as_terminal``, refusing a contradiction."""
+        if not isinstance(self.timeout_as_terminal, (bool, np.bool_)):
+            raise ValueError(f"timeout_as_terminal must be True or False, got {self.timeout_as_terminal!r}")
+        handle = not self.timeout_as_terminal
+        kwargs = dict(self.replay_buffer_kwargs or {})
+        if kwargs.setdefault("handle_timeout_termination", handle) != handle:
+            raise ValueError(
+                f"replay_buffer_kwargs handle_timeout_termination={kwargs['handle_timeout_termination']} contradicts "
+                f"timeout_as_terminal={self.timeout_as_terminal} (the buffer bootstraps through a time limit exactly "
+                "when the time limit is not terminal); set timeout_as_terminal only"
+            )
+        self.replay_buffer_kwargs = kwargs
+
+    def _use_fused_adam(self) -> None:
+        """The optimizers' steps as fused kernels (:func:`use_fused_adam`), unless ``policy_kwargs`` chose otherwise."""
+        if not {"fused", "foreach"} & self.policy.optimizer_kwargs.keys():
+            for optimizer in (self.actor.optimizer, self.critic.optimizer):
+                use_fused_adam(optimizer)
+        if self.ent_coef_optimizer is not None:
+            use_fused_adam(self.ent_coef_optimizer)
+
+    def set_parameters(
+        self, load_path_or_dict: str | dict[str, Any], exact_match: bool = True, device: str | th.device = "auto"
+    ) -> None:  # type: ignore[override]
+        super().set_parameters(load_path_or_dict, exact_match, device)
+        self._use_fused_adam()  # a loaded optimizer state brings the parameter groups of the file that saved it
 
     def _create_aliases(self) -> None:
         super()._create_aliases()
@@ -369,6 +414,10 @@ class SACSBD(SAC):
         """
         SB3's SAC update (``SAC.train``) on normalised observations, with the target clamp and with the
         discriminator's loss added to the actor's loss (one backward pass for both), as the reference's update.
+
+        Each gradient step is :meth:`_gradient_step`: the same update as :meth:`_reference_gradient_step` (SB3's
+        order of operations, written out plainly; the tests compare the two) in fewer tensor operations. Losses are
+        kept as tensors and read once per call, so no gradient step waits on a logging read.
         """
         assert self.replay_buffer is not None
         self.policy.set_training_mode(True)
@@ -376,97 +425,187 @@ class SACSBD(SAC):
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
         self._update_learning_rate(optimizers)
-        target_bound = 1.0 / (1.0 - self.gamma) if self.clamp_target_q else None
+        step = self._gradient_step if supports_fast_sample(self.actor) else self._reference_gradient_step
+        critic_params: list[th.Tensor] = list(self.critic.parameters())
+        target_params: list[th.Tensor] = list(self.critic_target.parameters())
 
-        ent_coef_losses, ent_coefs = [], []
-        actor_losses, critic_losses = [], []
-        log_qs, latents = [], []  # of the discriminator's batches, read once at the end
-
+        losses, log_qs, latents = [], [], []  # log_qs, latents: of the discriminator's batches
         for gradient_step in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
-            observations = self.policy.normalize(replay_data.observations)
-            next_observations = self.policy.normalize(replay_data.next_observations)
-
-            if self.use_sde:
-                self.actor.reset_noise()
-
-            actions_pi, log_prob = self.actor.action_log_prob(observations)
-            log_prob = log_prob.reshape(-1, 1)
-
-            ent_coef_loss = None
-            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
-                ent_coef = th.exp(self.log_ent_coef.detach())
-                assert isinstance(self.target_entropy, float)
-                ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
-                ent_coef_losses.append(ent_coef_loss.item())
-            else:
-                ent_coef = self.ent_coef_tensor
-            ent_coefs.append(ent_coef.item())
-
-            if ent_coef_loss is not None and self.ent_coef_optimizer is not None:
-                self.ent_coef_optimizer.zero_grad()
-                ent_coef_loss.backward()
-                self.ent_coef_optimizer.step()
-
-            with th.no_grad():
-                next_actions, next_log_prob = self.actor.action_log_prob(next_observations)
-                next_q_values = th.cat(self.critic_target(next_observations, next_actions), dim=1)
-                next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
-                next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
-                target_q_values = replay_data.rewards + (1 - replay_data.dones) * self.gamma * next_q_values
-                if target_bound is not None:
-                    target_q_values = target_q_values.clamp(-target_bound, target_bound)
-
-            current_q_values = self.critic(observations, replay_data.actions)
-            critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-            assert isinstance(critic_loss, th.Tensor)
-            critic_losses.append(critic_loss.item())
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-
-            q_values_pi = th.cat(self.critic(observations, actions_pi), dim=1)
-            min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
-            actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
-            actor_losses.append(actor_loss.item())
-
-            if self._discriminator_due():
-                raw, normalized = (
-                    (replay_data.observations, observations)
-                    if self.bonus_on == "state"
-                    else (replay_data.next_observations, next_observations)
-                )
-                states, z = self.policy.discriminator_inputs(raw, normalized)
-                log_q = self.discriminator.clamped_log_prob(states, z)
-                log_qs.append(log_q.detach())
-                latents.append(z)
-                # The reference's update: the discriminator's loss joins the actor's, one backward and one optimizer
-                # step for both (the discriminator's parameters are not the actor's: each gets its own loss's gradient).
-                actor_loss = actor_loss - self.discriminator_loss_weight * log_q.mean()
-
-            self.actor.optimizer.zero_grad()
-            actor_loss.backward()
-            self.actor.optimizer.step()
-
+            step_losses, discriminated = step(replay_data, self._discriminator_due())
+            losses.append(step_losses)
+            if discriminated is not None:
+                log_qs.append(discriminated[0])
+                latents.append(discriminated[1])
             if gradient_step % self.target_update_interval == 0:
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                with th.no_grad():  # SB3's polyak_update, one fused operation per term
+                    th._foreach_mul_(target_params, 1 - self.tau)
+                    th._foreach_add_(target_params, critic_params, alpha=self.tau)
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
         self._n_updates += gradient_steps
+        ent_coef, actor_loss, critic_loss, ent_coef_loss = th.stack(losses).mean(dim=0).tolist()
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/ent_coef", np.mean(ent_coefs))
-        self.logger.record("train/actor_loss", np.mean(actor_losses))
-        self.logger.record("train/critic_loss", np.mean(critic_losses))
-        if len(ent_coef_losses) > 0:
-            self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
+        self.logger.record("train/ent_coef", ent_coef)
+        self.logger.record("train/actor_loss", actor_loss)
+        self.logger.record("train/critic_loss", critic_loss)
+        if self.ent_coef_optimizer is not None:
+            self.logger.record("train/ent_coef_loss", ent_coef_loss)
         if log_qs:
             log_q = th.cat(log_qs)
             log_likelihood = log_q.mean().item()
+            # In-sample: the batches the discriminator trains on (sb3_sbd.diversity measures it on fresh episodes).
             self.logger.record("train/discriminator_loss", -log_likelihood)
             self.logger.record("train/discriminator_log_likelihood", log_likelihood)
             # the bonus of each batch under the discriminator before that batch's update
             bonus = log_q - self.discriminator.clamped_prior_log_prob(th.cat(latents))
             self.logger.record("train/diversity_bonus", self.diversity_coef * bonus.mean().item())
+
+    def _target_q(self, replay_data: ReplayBufferSamples, next_q_values: th.Tensor) -> th.Tensor:
+        """The critics' target from the soft next-state value, clamped to +-1/(1 - gamma) with ``clamp_target_q``."""
+        discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+        target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
+        if self.clamp_target_q:
+            bound = 1.0 / (1.0 - self.gamma)
+            target_q_values = target_q_values.clamp(-bound, bound)
+        return target_q_values
+
+    def _discriminator_log_q(
+        self, replay_data: ReplayBufferSamples, observations: th.Tensor, next_observations: th.Tensor
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """log q_phi(z | s) of the batch's states (``bonus_on``: s_t or s') and their z."""
+        raw, normalized = (
+            (replay_data.observations, observations)
+            if self.bonus_on == "state"
+            else (replay_data.next_observations, next_observations)
+        )
+        states, z = self.policy.discriminator_inputs(raw, normalized)
+        return self.discriminator.clamped_log_prob(states, z), z
+
+    def _gradient_step(
+        self, replay_data: ReplayBufferSamples, train_discriminator: bool
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor] | None]:
+        """
+        One SAC gradient step, the same update as :meth:`_reference_gradient_step` with less work per step:
+
+        - one normalisation and one actor pass over s and s' together (the actor does not change between SB3's two
+          passes; the noise is drawn in the same order), written out on tensors (:func:`sample_with_log_prob`);
+        - the critics' weights frozen while the actor's loss reads them, so its backward pass computes no critic
+          gradient (SB3 computes them and the next step's ``zero_grad`` drops them);
+        - the entropy coefficient's loss joins the actor's backward pass (their parameters are disjoint, and the
+          coefficient used by this step is read before either optimizer steps, as in SB3).
+
+        :return: the step's (ent_coef, actor_loss, critic_loss, ent_coef_loss) as one tensor, and the
+            discriminator's (log q, z) when it trained
+        """
+        batch = replay_data.observations.shape[0]
+        both = self.policy.normalize(th.cat([replay_data.observations, replay_data.next_observations]))
+        observations, next_observations = both[:batch], both[batch:]
+        actions, log_probs = sample_with_log_prob(self.actor, both)
+        actions_pi, log_prob = actions[:batch], log_probs[:batch].reshape(-1, 1)
+
+        ent_coef_loss = th.zeros(())
+        if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+            ent_coef = th.exp(self.log_ent_coef.detach())
+            assert isinstance(self.target_entropy, float)
+            ent_coef_loss = -(self.log_ent_coef * (log_prob.detach() + self.target_entropy)).mean()
+        else:
+            ent_coef = self.ent_coef_tensor
+
+        with th.no_grad():
+            next_q_values = th.cat(self.critic_target(next_observations, actions[batch:].detach()), dim=1)
+            next_q_values = next_q_values.min(dim=1, keepdim=True)[0] - ent_coef * log_probs[batch:].detach().reshape(-1, 1)
+            target_q_values = self._target_q(replay_data, next_q_values)
+
+        current_q_values = self.critic(observations, replay_data.actions)
+        critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+        assert isinstance(critic_loss, th.Tensor)
+        self.critic.optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic.optimizer.step()
+
+        critic_params = list(self.critic.parameters())
+        for param in critic_params:
+            param.requires_grad_(False)
+        try:
+            min_qf_pi = th.cat(self.critic(observations, actions_pi), dim=1).min(dim=1, keepdim=True)[0]
+        finally:
+            for param in critic_params:
+                param.requires_grad_(True)
+        actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+        loss = actor_loss + ent_coef_loss
+        discriminated = None
+        if train_discriminator:
+            log_q, z = self._discriminator_log_q(replay_data, observations, next_observations)
+            discriminated = (log_q.detach(), z)
+            loss = loss - self.discriminator_loss_weight * log_q.mean()
+
+        self.actor.optimizer.zero_grad()
+        if self.ent_coef_optimizer is not None:
+            self.ent_coef_optimizer.zero_grad()
+        loss.backward()
+        self.actor.optimizer.step()
+        if self.ent_coef_optimizer is not None:
+            self.ent_coef_optimizer.step()
+        step_losses = th.stack([ent_coef.reshape(()), actor_loss.detach(), critic_loss.detach(), ent_coef_loss.detach()])
+        return step_losses, discriminated
+
+    def _reference_gradient_step(
+        self, replay_data: ReplayBufferSamples, train_discriminator: bool
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor] | None]:
+        """
+        One SAC gradient step as SB3's ``SAC.train`` takes it, on normalised observations, with the target clamp
+        and the discriminator's loss in the actor's: the plain form of :meth:`_gradient_step`, and the path for
+        actors it does not cover (gSDE, features extractors). Returns what :meth:`_gradient_step` returns.
+        """
+        observations = self.policy.normalize(replay_data.observations)
+        next_observations = self.policy.normalize(replay_data.next_observations)
+        if self.use_sde:
+            self.actor.reset_noise()
+        actions_pi, log_prob = self.actor.action_log_prob(observations)
+        log_prob = log_prob.reshape(-1, 1)
+
+        ent_coef_loss = th.zeros(())
+        if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+            ent_coef = th.exp(self.log_ent_coef.detach())
+            assert isinstance(self.target_entropy, float)
+            ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
+            self.ent_coef_optimizer.zero_grad()
+            ent_coef_loss.backward()
+            self.ent_coef_optimizer.step()
+        else:
+            ent_coef = self.ent_coef_tensor
+
+        with th.no_grad():
+            next_actions, next_log_prob = self.actor.action_log_prob(next_observations)
+            next_q_values = th.cat(self.critic_target(next_observations, next_actions), dim=1)
+            next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
+            next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
+            target_q_values = self._target_q(replay_data, next_q_values)
+
+        current_q_values = self.critic(observations, replay_data.actions)
+        critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+        assert isinstance(critic_loss, th.Tensor)
+        self.critic.optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic.optimizer.step()
+
+        q_values_pi = th.cat(self.critic(observations, actions_pi), dim=1)
+        min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
+        actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+        loss = actor_loss
+        discriminated = None
+        if train_discriminator:
+            log_q, z = self._discriminator_log_q(replay_data, observations, next_observations)
+            discriminated = (log_q.detach(), z)
+            # The reference's update: the discriminator's loss joins the actor's, one backward and one optimizer
+            # step for both (the discriminator's parameters are not the actor's: each gets its own loss's gradient).
+            loss = actor_loss - self.discriminator_loss_weight * log_q.mean()
+        self.actor.optimizer.zero_grad()
+        loss.backward()
+        self.actor.optimizer.step()
+        step_losses = th.stack([ent_coef.reshape(()), actor_loss.detach(), critic_loss.detach(), ent_coef_loss.detach()])
+        return step_losses, discriminated
 
     def _discriminator_due(self) -> bool:
         """Whether this SAC gradient step trains the discriminator too (``discriminator_gradient_steps`` of them)."""
@@ -525,11 +664,15 @@ class SACSBD(SAC):
         Load a saved SACSBD model (see SB3's ``load``); a corrupt or foreign file raises ``ValueError``, and so do
         ``kwargs`` that the constructor would refuse (``check_sbd_arguments``).
         """
-        if isinstance(path, (str, pathlib.Path)) and "bonus_on" not in read_sacsbd_metadata(path):
-            raise ValueError(
-                f"{path} was saved by an sb3-sbd without input normalisation (before bonus_on existed); SACSBD cannot "
-                "resume it. FrozenPrimitive.load reads its actor."
-            )
+        if isinstance(path, (str, pathlib.Path)):
+            data = read_sacsbd_metadata(path)
+            if "bonus_on" not in data:
+                raise ValueError(
+                    f"{path} was saved by an sb3-sbd without input normalisation (before bonus_on existed); SACSBD "
+                    "cannot resume it. FrozenPrimitive.load reads its actor."
+                )
+            if "timeout_as_terminal" not in data:  # saved before the option: trained bootstrapping through time limits
+                kwargs.setdefault("timeout_as_terminal", False)
         return super().load(path, env=env, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:

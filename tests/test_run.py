@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import KVWriter, Logger
@@ -181,3 +182,34 @@ def test_discriminator_update_ratio():
     for bad in (0, 1.5):
         with pytest.raises(ValueError, match="discriminator_gradient_steps"):
             SACSBD("MlpPolicy", "Pendulum-v1", discriminator_gradient_steps=bad)
+
+
+def test_time_limit_is_terminal_by_default_as_the_reference():
+    model = SACSBD("MlpPolicy", SuccessEnv(), **TINY)
+    assert model.timeout_as_terminal and not model.replay_buffer.handle_timeout_termination
+    model.learn(30)
+    assert model.replay_buffer.dones[9, 0] == 1.0  # the time limit, stored as a terminal state
+    samples = model.replay_buffer._get_samples(np.array([9]))
+    assert samples.dones.item() == 1.0
+    bootstrapping = SACSBD("MlpPolicy", SuccessEnv(), timeout_as_terminal=False, **TINY)
+    assert bootstrapping.replay_buffer.handle_timeout_termination
+    bootstrapping.learn(30)
+    assert bootstrapping.replay_buffer._get_samples(np.array([9])).dones.item() == 0.0
+
+
+def test_contradicting_timeout_semantics_are_refused():
+    with pytest.raises(ValueError, match="handle_timeout_termination"):
+        SACSBD("MlpPolicy", SuccessEnv(), replay_buffer_kwargs={"handle_timeout_termination": True}, **TINY)
+    with pytest.raises(ValueError, match="timeout_as_terminal"):
+        SACSBD("MlpPolicy", SuccessEnv(), timeout_as_terminal="no", **TINY)
+
+
+def test_output_layers_start_near_zero_as_the_reference():
+    model = SACSBD("MlpPolicy", "Pendulum-v1", **TINY)
+    for layer in (model.actor.mu, model.actor.log_std, model.discriminator.head):
+        assert layer.weight.abs().max() <= 1e-3 and layer.bias.abs().max() <= 1e-3
+    observations = th.as_tensor(np.concatenate([np.ones((4, 3)), np.random.default_rng(0).normal(size=(4, 5))], 1))
+    # q_phi starts as the prior: the first bonus is about zero
+    assert model.policy.diversity_bonus(observations.float(), 1.0).abs().max() < 0.05
+    default = SACSBD("MlpPolicy", "Pendulum-v1", policy_kwargs={"near_zero_output_init": False}, **TINY)
+    assert default.discriminator.head.weight.abs().max() > 1e-2

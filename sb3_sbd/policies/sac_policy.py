@@ -7,7 +7,7 @@ from typing import Any
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
-from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.sac.policies import Actor, SACPolicy
 from torch import nn
 
 from sb3_sbd.latent_space import check_conditionable, latent_observation_space, split_latent
@@ -17,8 +17,26 @@ from sb3_sbd.policies.normalizer import ObservationNormalizer
 #: SAC-SBD's networks as the reference code builds them (``rl/policies/mlp_actor_critic.py``, ``rl_hid_size`` 64):
 #: an actor of two hidden layers of 64 before its mean and log-std heads, twin critics of two hidden layers of 64.
 DEFAULT_NET_ARCH = {"pi": [64, 64], "qf": [64, 64]}
+#: the reference's initialisation of output layers: weights and biases uniform in +-1e-3
+OUTPUT_INIT_BOUND = 1e-3
 #: torch runs a fused Adam on the CPU from 2.4 on.
 _FUSED_ADAM_ON_CPU = tuple(int(part) for part in th.__version__.split(".")[:2]) >= (2, 4)
+
+
+def use_fused_adam(optimizer: th.optim.Optimizer) -> None:
+    """
+    Let an Adam (or AdamW) optimizer on the CPU take its step as one fused kernel per parameter group: the same
+    element-wise update as SB3's default (a loop of some ten tensor operations per parameter), which at the SAC
+    update's small tensors costs a quarter of the gradient step (measured: docs/sac_sbd.md). Other optimizers, and
+    a torch without the fused CPU Adam (before 2.4), are left as they are. Before the first step or after loading a
+    state: the flag lives in the parameter groups, which ``load_state_dict`` replaces.
+    """
+    if not _FUSED_ADAM_ON_CPU or type(optimizer) not in (th.optim.Adam, th.optim.AdamW):
+        return
+    for group in optimizer.param_groups:
+        if not group.get("foreach") and not group.get("differentiable"):
+            group["fused"] = True
+
 
 #: The paper's (appendix B.2: actor "3-layer MLP with hidden layer size 64", critics 2 x 128); the RL and MARL
 #: baselines' default.
@@ -50,6 +68,10 @@ class SACSBDPolicy(SACPolicy):
     :param normalize_observations: normalise the inputs of every network with running statistics
     :param normalizer_kwargs: arguments of :class:`ObservationNormalizer` (``obs_clip`` 200, ``normalized_clip`` 5,
         ``std_floor`` 1e-2, the reference's)
+    :param near_zero_output_init: draw the weights and biases of the output layers of the actor (mean and log-std
+        heads) and of the discriminator uniformly from +-1e-3, as the reference initialises every output layer
+        (``rl/policies/utils.py``): the first actions are near tanh(0) with std 1, and the first q_phi is N(0, I),
+        the prior, so that the first bonus is 0. False keeps PyTorch's default initialisation of those layers.
     :param kwargs: passed on to SB3's ``SACPolicy``
     """
 
@@ -67,6 +89,7 @@ class SACSBDPolicy(SACPolicy):
         activation_fn: type[nn.Module] = nn.ReLU,
         normalize_observations: bool = True,
         normalizer_kwargs: dict[str, float] | None = None,
+        near_zero_output_init: bool = True,
         **kwargs: Any,
     ) -> None:
         self.env_observation_space = check_conditionable(observation_space)
@@ -74,6 +97,9 @@ class SACSBDPolicy(SACPolicy):
         self.discriminator_arch = list(discriminator_arch) if discriminator_arch is not None else [64, 64]
         self.normalize_observations = bool(normalize_observations)
         self.normalizer_kwargs = dict(normalizer_kwargs or {})
+        if not isinstance(near_zero_output_init, bool):
+            raise ValueError(f"near_zero_output_init must be True or False, got {near_zero_output_init!r}")
+        self.near_zero_output_init = near_zero_output_init
         super().__init__(
             latent_observation_space(observation_space, latent_dim),
             action_space,
@@ -92,14 +118,20 @@ class SACSBDPolicy(SACPolicy):
         size = self.observation_space.shape[0]  # type: ignore[index]
         self.obs_normalizer = ObservationNormalizer(size, **self.normalizer_kwargs) if self.normalize_observations else None
         self.discriminator = self.make_discriminator().to(self.device)
+        if self.near_zero_output_init:
+            actors = [module for module in self.actor.modules() if isinstance(module, Actor)]  # MARL: one per agent
+            heads = [layer for actor in actors for layer in (actor.mu, actor.log_std)]
+            heads += [module.head for module in self.discriminator.modules() if isinstance(module, Discriminator)]
+            with th.no_grad():
+                for layer in heads:
+                    if isinstance(layer, nn.Linear):  # gSDE's log_std is a parameter, not a layer
+                        layer.weight.uniform_(-OUTPUT_INIT_BOUND, OUTPUT_INIT_BOUND)
+                        layer.bias.uniform_(-OUTPUT_INIT_BOUND, OUTPUT_INIT_BOUND)
         # As the reference's, the discriminator is a part of the actor's optimizer (its loss joins the actor's).
-        group: dict[str, Any] = {"params": list(self.discriminator.parameters())}
-        adam = self.optimizer_class in (th.optim.Adam, th.optim.AdamW)
-        if _FUSED_ADAM_ON_CPU and adam and not {"fused", "foreach"} & self.optimizer_kwargs.keys():
-            # The same update in one kernel (Adam acts element by element): a third of what a loop over the
-            # discriminator's six tensors costs, which SB3's default (no fused or foreach) would run on the CPU.
-            group["fused"] = True
-        self.actor.optimizer.add_param_group(group)
+        self.actor.optimizer.add_param_group({"params": list(self.discriminator.parameters())})
+        if not {"fused", "foreach"} & self.optimizer_kwargs.keys():
+            use_fused_adam(self.actor.optimizer)
+            use_fused_adam(self.critic.optimizer)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -109,6 +141,7 @@ class SACSBDPolicy(SACPolicy):
             discriminator_arch=self.discriminator_arch,
             normalize_observations=self.normalize_observations,
             normalizer_kwargs=self.normalizer_kwargs,
+            near_zero_output_init=self.near_zero_output_init,
         )
         return data
 
