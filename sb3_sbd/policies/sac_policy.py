@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
@@ -36,6 +37,23 @@ def use_fused_adam(optimizer: th.optim.Optimizer) -> None:
     for group in optimizer.param_groups:
         if not group.get("foreach") and not group.get("differentiable"):
             group["fused"] = True
+
+
+def check_discriminator_obs_indices(indices: Any, obs_dim: int) -> list[int] | None:
+    """``discriminator_obs_indices`` as a list of ints, refused where it is not a non-empty set of indices of the obs."""
+    if indices is None:
+        return None
+    values = list(indices) if isinstance(indices, (list, tuple, range, np.ndarray)) else None
+    if (
+        not values
+        or not all(isinstance(i, (int, np.integer)) and not isinstance(i, bool) for i in values)
+        or len(set(values)) != len(values)
+        or not all(0 <= i < obs_dim for i in values)
+    ):
+        raise ValueError(
+            f"discriminator_obs_indices must be distinct indices into the observation of size {obs_dim}, got {indices!r}"
+        )
+    return [int(i) for i in values]
 
 
 #: The paper's (appendix B.2: actor "3-layer MLP with hidden layer size 64", critics 2 x 128); the RL and MARL
@@ -72,6 +90,10 @@ class SACSBDPolicy(SACPolicy):
         heads) and of the discriminator uniformly from +-1e-3, as the reference initialises every output layer
         (``rl/policies/utils.py``): the first actions are near tanh(0) with std 1, and the first q_phi is N(0, I),
         the prior, so that the first bonus is 0. False keeps PyTorch's default initialisation of those layers.
+    :param discriminator_obs_indices: the indices of the observation (without z) that the discriminator reads, or
+        None for all of it (the reference). Leaving out features that are constant through an episode but differ
+        between episodes (AntMove's block heading) keeps the discriminator from recognising the episode instead of
+        the behaviour (docs/sac_sbd.md).
     :param kwargs: passed on to SB3's ``SACPolicy``
     """
 
@@ -90,6 +112,7 @@ class SACSBDPolicy(SACPolicy):
         normalize_observations: bool = True,
         normalizer_kwargs: dict[str, float] | None = None,
         near_zero_output_init: bool = True,
+        discriminator_obs_indices: list[int] | None = None,
         **kwargs: Any,
     ) -> None:
         self.env_observation_space = check_conditionable(observation_space)
@@ -100,6 +123,9 @@ class SACSBDPolicy(SACPolicy):
         if not isinstance(near_zero_output_init, bool):
             raise ValueError(f"near_zero_output_init must be True or False, got {near_zero_output_init!r}")
         self.near_zero_output_init = near_zero_output_init
+        self.discriminator_obs_indices = check_discriminator_obs_indices(
+            discriminator_obs_indices, self.env_observation_space.shape[0]
+        )
         super().__init__(
             latent_observation_space(observation_space, latent_dim),
             action_space,
@@ -111,7 +137,9 @@ class SACSBDPolicy(SACPolicy):
 
     def make_discriminator(self) -> Discriminator:
         """Build q_phi (subclasses with another discriminator, e.g. one per agent, override this)."""
-        return Discriminator(self.env_observation_space.shape[0], self.latent_dim, self.discriminator_arch, self.activation_fn)
+        indices = self.discriminator_obs_indices
+        size = len(indices) if indices is not None else self.env_observation_space.shape[0]  # type: ignore[index]
+        return Discriminator(size, self.latent_dim, self.discriminator_arch, self.activation_fn)
 
     def _build(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)
@@ -142,6 +170,7 @@ class SACSBDPolicy(SACPolicy):
             normalize_observations=self.normalize_observations,
             normalizer_kwargs=self.normalizer_kwargs,
             near_zero_output_init=self.near_zero_output_init,
+            discriminator_obs_indices=self.discriminator_obs_indices,
         )
         return data
 
@@ -163,7 +192,10 @@ class SACSBDPolicy(SACPolicy):
         """
         if normalized is None:
             normalized = self.normalize(observations)
-        return split_latent(normalized, self.latent_dim)[0], split_latent(observations, self.latent_dim)[1]
+        states = split_latent(normalized, self.latent_dim)[0]
+        if self.discriminator_obs_indices is not None:
+            states = states[..., self.discriminator_obs_indices]
+        return states, split_latent(observations, self.latent_dim)[1]
 
     def diversity_bonus(self, observations: th.Tensor, coef: float) -> th.Tensor:
         """

@@ -150,6 +150,9 @@ class FrozenPrimitive:
         x = np.asarray(obs, dtype=np.float64)
         if self.normalization is not None:  # the discriminator reads the normalised state; its target is the raw z
             x = self.normalization(x, slice(0, self.obs_dim))
+        indices = self.metadata.get("discriminator_obs_indices")
+        if indices is not None:  # the features it was trained on (SACSBDPolicy's discriminator_obs_indices)
+            x = x[..., np.asarray(indices, dtype=np.int64)]
         for w, b in self.discriminator[:-1]:
             x = self._act_fn(x @ w.T + b)
         w, b = self.discriminator[-1]
@@ -199,6 +202,8 @@ class FrozenPrimitive:
         if model.use_sde:
             raise ValueError("Frozen primitives do not support gSDE actors (use_sde=True)")
         info = {"diversity_coef": model.diversity_coef, "num_timesteps": model.num_timesteps, **(metadata or {})}
+        if model.policy.discriminator_obs_indices is not None:
+            info["discriminator_obs_indices"] = list(model.policy.discriminator_obs_indices)
         return cls.from_state_dict(
             {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
             model.observation_space,  # type: ignore[arg-type]
@@ -228,6 +233,8 @@ class FrozenPrimitive:
         if not isinstance(latent_dim, int) or isinstance(latent_dim, bool) or latent_dim < 1:
             raise ValueError(f"{path}: its latent_dim is {latent_dim!r}, not a positive integer")
         info = {"diversity_coef": data["diversity_coef"], "num_timesteps": data.get("num_timesteps"), "source": str(path)}
+        if policy_kwargs.get("discriminator_obs_indices") is not None:
+            info["discriminator_obs_indices"] = list(policy_kwargs["discriminator_obs_indices"])
         return cls.from_state_dict(
             read_zip_weights(path),
             box_from_fields(data.get("observation_space"), "observation_space", path),
