@@ -4,7 +4,9 @@
 # clamped to +-1/(1-gamma) = +-100, the bonus on the state the action was taken in, inputs normalised inside the
 # policy (SACSBD's defaults), actor 2 x 64 and critics 2 x 64 (the reference code's networks, SACSBDPolicy's default);
 # diversity 0.01 for pick, 0.1 elsewhere; discriminator loss weight 10 for the Jaco pick, place-to-center and push
-# primitives, 1 elsewhere. The default config of `rl_zoo3 train --algo sac_sbd` (see sb3_sbd/zoo.py).
+# primitives, 1 elsewhere; the time limit a terminal state and the output layers of actor and discriminator
+# initialised in +-1e-3 (SACSBD's timeout_as_terminal and near_zero_output_init defaults, as the reference). The
+# default config of `rl_zoo3 train --algo sac_sbd` (see sb3_sbd/zoo.py).
 default: &defaults
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
@@ -23,9 +25,13 @@ default: &defaults
   discriminator_loss_weight: 1.0
   # Model and replay buffer every 10k steps, so that a killed run resumes with -i <run>/checkpoint_<n>_steps.zip
   # losing at most 10k steps (sb3_sbd/checkpoints.py). A yml that sets its own `callback:` list replaces this one.
+  # Every 50k steps, the held-out diversity of the current actor and discriminator on fresh deterministic episodes
+  # (diversity/readout_nats, diversity/discriminator_bonus, diversity/z_share_*; sb3_sbd/diversity.py).
   callback:
     - sb3_sbd.checkpoints.ResumableCheckpointCallback:
         save_freq: 10000
+    - sb3_sbd.diversity.HeldOutDiversityCallback:
+        eval_freq: 50000
 
 # sb3-sbd's envs record is_success in the Monitor (rl_zoo3 plot_train -y success); `default`, for other envs, does not.
 # The reference's right-arm pick pays no stability terms: its loop updates the previous block pose before it measures

@@ -44,6 +44,7 @@ TOOLS = {
     "scripted_jaco": Command("sb3_sbd.tools.scripted_jaco", "success rates of the scripted Jaco controllers"),
     "plot_training": Command("sb3_sbd.tools.plot_training", "training success of RL Zoo runs per window of env steps"),
     "plot_diversity": Command("sb3_sbd.tools.plot_diversity", "what z changes in a primitive's episodes, plotted"),
+    "measure_diversity": Command("sb3_sbd.tools.measure_diversity", "held-out diversity of checkpoints or shipped primitives"),
     "primitive_stages": Command("sb3_sbd.tools.primitive_stages", "which stage of a Jaco primitive fails, per model"),
     "composed_stages": Command("sb3_sbd.tools.composed_stages", "which stage of a composed Jaco task a meta policy fails"),
     "scheduled_compose": Command("sb3_sbd.tools.scheduled_compose", "shipped primitives under a fixed, hand-written schedule"),

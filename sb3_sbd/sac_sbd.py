@@ -376,6 +376,26 @@ class SACSBD(SAC):
         self.update_observation_statistics()
         return super().collect_rollouts(env, callback, train_freq, replay_buffer, action_noise, learning_starts, log_interval)
 
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """
+        SB3's exploration action, drawn by one normalisation and one actor pass on tensors where the actor allows it
+        (:func:`sample_with_log_prob`: the same noise in the same order as ``predict``), without ``predict``'s
+        conversions and mode switches at every env step; SB3's own path otherwise (warm-up, gSDE, action noise).
+        """
+        if (
+            self.num_timesteps < learning_starts
+            or action_noise is not None
+            or not supports_fast_sample(self.actor)
+            or self._last_obs is None
+        ):
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        with th.no_grad():
+            observations = th.as_tensor(self._last_obs, dtype=th.float32, device=self.device)
+            scaled_action = sample_with_log_prob(self.actor, self.policy.normalize(observations))[0].cpu().numpy()
+        return self.policy.unscale_action(scaled_action), scaled_action
+
     def update_observation_statistics(self) -> None:
         """
         Give the transitions stored since the last call their collection-time bonus, then add the episodes finished

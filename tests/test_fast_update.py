@@ -65,3 +65,17 @@ def test_gradient_step_equals_reference(kwargs, monkeypatch) -> None:
         assert records[0][key] == pytest.approx(records[1][key], rel=1e-4, abs=1e-5), key
     # the step moved the parameters: the comparison is not of two untouched copies
     assert not all(th.equal(a, b) for a, b in zip(parameters(model), start, strict=True))
+
+
+def test_exploration_action_matches_sb3_predict_path() -> None:
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    model = trained_model()
+    th.manual_seed(5)
+    action, buffer_action = model._sample_action(learning_starts=0)
+    th.manual_seed(5)
+    expected_action, expected_buffer_action = OffPolicyAlgorithm._sample_action(model, learning_starts=0)
+    assert np.allclose(action, expected_action, atol=1e-5) and np.allclose(buffer_action, expected_buffer_action, atol=1e-6)
+    assert action.shape == (1, 1) and np.all(np.abs(buffer_action) <= 1.0)
+    th.manual_seed(6)
+    assert not np.allclose(model._sample_action(learning_starts=0)[1], buffer_action)  # a draw, not a fixed action

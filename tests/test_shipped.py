@@ -11,10 +11,9 @@ import yaml
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
-from sb3_sbd.diversity import probed_parts
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.primitives import shipped
-from sb3_sbd.primitives.ship import effective_env_kwargs, ship, training_seconds
+from sb3_sbd.primitives.ship import HELD_OUT_PROTOCOL, effective_env_kwargs, ship, training_seconds
 
 
 @pytest.fixture
@@ -46,9 +45,10 @@ def test_ship_writes_file_and_manifest(zoo_run, tmp_path, monkeypatch):
     assert entry["env_id"] == "JacoPick-v0" and entry["diversity_coef"] == 0.01 and entry["seed"] == 3
     (left,) = entry["also_evaluated"]
     assert left["env_kwargs"] == {"arm": "left"} and left["eval_episodes"] == 2
-    probe = entry["diversity"]
-    assert probe["latents"] == 5 and probe["start_seeds"] == [100, 101, 102, 103, 104]
-    assert probe["hand_across_z_m"] > 0 and probe["object_across_starts_m"] > 0  # the blocks start apart
+    diversity = entry["diversity"]
+    assert diversity["n_latents"] == 8 and diversity["n_starts"] == 4 and diversity["seed"] == 0
+    assert np.isfinite(diversity["discriminator_bonus"]) and np.isfinite(diversity["readout_nats"])
+    assert set(diversity["z_variance_share"]) == {"hand_path", "object_pose"}
     assert entry["steps"] == 150 and entry["eval_episodes"] == 2 and 0.0 <= entry["success_rate"] <= 1.0
     assert entry["training_time_s"] > 0
     assert json.loads((out / "manifest.json").read_text())["jaco/pick-right"] == entry
@@ -129,11 +129,12 @@ def test_every_shipped_primitive_loads_and_fits_its_env(name):
     action = primitive.act(obs, np.zeros(primitive.latent_dim))
     assert env.action_space.contains(action)
     assert pathlib.Path(shipped.primitive_path(name)).stat().st_size < 200_000
-    if entry["demonstrations"] is None:  # learned from scratch: shipped with its diversity probe
-        probe = entry["diversity"]
-        assert probe["latents"] == 5 and len(probe["start_seeds"]) == 5
-        parts = probed_parts(entry["env_id"])  # Jaco: hand and object; Ant: torso
-        assert parts and all(probe[f"{part}_across_z_m"] >= 0.0 for part in parts), sorted(probe)
+    if entry["demonstrations"] is None:  # learned from scratch: shipped with its held-out diversity
+        diversity = entry["diversity"]
+        assert diversity["measure"] == HELD_OUT_PROTOCOL and diversity["steps"][1] > 0
+        features = {"Jaco": {"hand_path", "object_pose"}, "Ant": {"speed_along", "speed_across", "heading"}}
+        assert set(diversity["z_variance_share"]) == features["Jaco" if entry["env_id"].startswith("Jaco") else "Ant"]
+        assert all(0.0 <= share <= 1.0 for share in diversity["z_variance_share"].values())
 
 
 #: What the package ships for the paper's Jaco tasks (docs/results.md says how each was trained).

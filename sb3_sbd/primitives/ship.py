@@ -26,7 +26,7 @@ import pandas as pd
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
-from sb3_sbd.diversity import probe, probed_parts
+from sb3_sbd.diversity import held_out_diversity
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
 from sb3_sbd.primitives.frozen import FrozenPrimitive
@@ -36,8 +36,6 @@ from sb3_sbd.save_util import read_zip_json, write_manifest_entry
 from sb3_sbd.zoo import read_run
 
 VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy")
-#: the diversity probe of the manifest: this many z values from each of this many start states
-DIVERSITY_LATENTS, DIVERSITY_STARTS = 5, 5
 
 
 def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str, Any]:
@@ -107,7 +105,7 @@ def ship(
     :param run_dir: the RL Zoo run folder
     :param name: the primitive's name, e.g. ``jaco/pick-right``
     :param episodes: deterministic evaluation episodes
-    :param seed: seed of the evaluation env, of the z draws and of the diversity probe
+    :param seed: seed of the evaluation env, of the z draws and of the held-out diversity measure
     :param out_dir: folder of primitives and manifest (default: the package's)
     :param checkpoint: a model file of the run to ship instead of its final one
     :param also_on: env arguments to evaluate it with as well, each over ``episodes`` (e.g. ``{"arm": "left"}``)
@@ -150,7 +148,7 @@ def ship(
         "eval_episodes": result.n_episodes,
         "eval": "deterministic actions, z ~ N(0, I) per episode, env seeded with --seed",
         "also_evaluated": also,
-        "diversity": _diversity(primitive, gym.make(facts["env_id"], **facts["env_kwargs"]), seed),
+        "diversity": held_out_entry(primitive, gym.make(facts["env_id"], **facts["env_kwargs"]), seed),
         "versions": {"sb3-sbd": sb3_sbd.__version__, **{p: importlib.metadata.version(p) for p in VERSIONED}},
     }
     manifest_path = out_dir / MANIFEST.name
@@ -166,22 +164,23 @@ def _success(primitive: FrozenPrimitive, env: gym.Env, episodes: int, seed: int)
     return evaluate_success(policy, env, n_eval_episodes=episodes, deterministic=True)  # type: ignore[arg-type]
 
 
-def _diversity(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[str, Any] | None:
+def held_out_entry(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[str, Any]:
     """
-    Spread of the final positions (Jaco: hand and object; Ant: torso) across 5 z (from N(0, I)) at each of 5 start
-    states, of whole trajectories across z, and of the final positions across the starts for each z
-    (:mod:`sb3_sbd.diversity`); None for an env the probe knows nothing of.
+    The manifest's diversity figures: :func:`sb3_sbd.diversity.held_out_diversity` of the primitive with its own
+    discriminator, on fresh deterministic episodes (measure seed ``seed``), and how they were measured.
     """
-    parts = probed_parts(env.spec.id) if env.spec else None
-    if parts is None:
-        return None
-    result = probe(primitive, env, seed, DIVERSITY_LATENTS, DIVERSITY_STARTS)
-    figures: dict[str, Any] = {"latents": DIVERSITY_LATENTS, "start_seeds": result.start_seeds}
-    for name, part in parts.items():
-        figures[f"{name}_across_z_m"] = result.spread_across_latents(part)
-        figures[f"{name}_trajectory_across_z_m"] = result.trajectory_spread_across_latents(part)
-        figures[f"{name}_across_starts_m"] = result.spread_across_starts(part)
-    return {**figures, "success_rate": float(result.successes.mean())}
+    return {
+        **held_out_diversity(primitive, env, seed).as_dict(),
+        "measure": HELD_OUT_PROTOCOL,
+        "seed": seed,
+    }
+
+
+#: how the manifest's diversity figures are measured (sb3_sbd.diversity.held_out_diversity with its defaults)
+HELD_OUT_PROTOCOL = (
+    "deterministic episodes no discriminator trained on: the read-out is fitted on 32 episodes, each with its own z "
+    "~ N(0, I) and start, and scored on 8 other z x 4 other starts, where the z shares of behaviour variance are taken"
+)
 
 
 def _initial_learning_rate(configured: Any, model: pathlib.Path) -> float | None:
