@@ -1,8 +1,11 @@
 """
 Time SACSBD against stock SAC on the same env with the same networks and the reference's schedule (50 gradient
 steps after every episode, batch 256, the policy acting from the first step): the time per env step of a whole
-``learn()`` and the time per gradient step inside it, the median over interleaved runs (SAC, SACSBD, SAC, ...);
-then the frozen inference path of a primitive against ``model.predict``. Prints the figures and their ratios.
+``learn()`` and the time per gradient step inside it, the median over interleaved runs (SAC, SACSBD plain, SACSBD,
+SAC, ...); then the frozen inference path of a primitive against ``model.predict``. Prints the figures and ratios.
+"SACSBD plain" is SACSBD with SB3's way of doing each step: its update written plainly
+(``SACSBD._reference_gradient_step``), exploration actions through ``predict``, SB3's default (non-fused) Adam for
+actor, critics and entropy coefficient; "SACSBD" is the package's path.
 Times are CPU times of this process (``time.process_time``, one torch thread), which other processes on a shared
 machine disturb less than wall-clock times.
 
@@ -12,6 +15,7 @@ machine disturb less than wall-clock times.
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 from typing import Any
 
@@ -19,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3 import SAC
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import sb3_sbd
 from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH
@@ -35,6 +40,13 @@ def time_training(algo: str, env_id: str, steps: int, seed: int, sbd_kwargs: dic
         model: SAC = SAC("MlpPolicy", env_id, policy_kwargs={"net_arch": DEFAULT_NET_ARCH}, **kwargs)
     else:
         model = sb3_sbd.SACSBD("MlpPolicy", env_id, diversity_coef=0.1, **sbd_kwargs, **kwargs)
+    if algo == "sac_sbd_plain":
+        assert isinstance(model, sb3_sbd.SACSBD)
+        model._gradient_step = model._reference_gradient_step  # type: ignore[method-assign]
+        model._sample_action = functools.partial(OffPolicyAlgorithm._sample_action, model)  # type: ignore[method-assign]
+        optimizers = [model.actor.optimizer, model.critic.optimizer, model.ent_coef_optimizer]
+        for group in [group for optimizer in optimizers if optimizer for group in optimizer.param_groups][:-1]:
+            group["fused"] = None  # SB3's default; the discriminator's group (the last) was fused before too
     spent = [0.0]
     train = model.train
 
@@ -81,27 +93,28 @@ def main() -> None:
     if args.no_normalization:
         sbd_kwargs["policy_kwargs"] = {"normalize_observations": False}
 
-    per_step: dict[str, list[float]] = {"sac": [], "sac_sbd": []}
-    per_update: dict[str, list[float]] = {"sac": [], "sac_sbd": []}
+    algos = ("sac", "sac_sbd_plain", "sac_sbd")
+    per_step: dict[str, list[float]] = {algo: [] for algo in algos}
+    per_update: dict[str, list[float]] = {algo: [] for algo in algos}
     for repeat in range(args.repeats):
-        for algo in ("sac", "sac_sbd"):
+        for algo in algos:
             step, update = time_training(algo, args.env, args.steps, repeat, sbd_kwargs)
             per_step[algo].append(step)
             per_update[algo].append(update)
     print(f"env {args.env}, {args.steps} env steps per run, median of {args.repeats} interleaved runs, CPU time, 1 thread")
     print(f"networks {DEFAULT_NET_ARCH}, SACSBD {sbd_kwargs}")
-    for algo, name in (("sac", "SAC   "), ("sac_sbd", "SACSBD")):
+    for algo, name in (("sac", "SAC          "), ("sac_sbd_plain", "SACSBD plain "), ("sac_sbd", "SACSBD       ")):
         print(
             f"{name}  {np.median(per_step[algo]) * 1e3:.3f} ms/env step, {np.median(per_update[algo]) * 1e3:.3f} ms/gradient "
             f"step  (runs: {', '.join(f'{t * 1e3:.2f}' for t in per_step[algo])} ms/env step)"
         )
-    ratios = np.array(per_step["sac_sbd"]) / np.array(per_step["sac"])
-    print(
-        f"ratio SACSBD / SAC per env step = {np.median(per_step['sac_sbd']) / np.median(per_step['sac']):.3f} "
-        f"(goal <= 1.05; of the fastest runs {min(per_step['sac_sbd']) / min(per_step['sac']):.3f}; median of the "
-        f"pairwise ratios {np.median(ratios):.3f}); per gradient step = "
-        f"{np.median(per_update['sac_sbd']) / np.median(per_update['sac']):.3f}"
-    )
+    for algo in ("sac_sbd_plain", "sac_sbd"):
+        ratios = np.array(per_step[algo]) / np.array(per_step["sac"])
+        print(
+            f"ratio {algo} / sac per env step = {np.median(per_step[algo]) / np.median(per_step['sac']):.3f} (median of the "
+            f"pairwise ratios {np.median(ratios):.3f}; goal for sac_sbd <= 0.75); per gradient step = "
+            f"{np.median(per_update[algo]) / np.median(per_update['sac']):.3f}"
+        )
     predict, frozen = time_inference(args.env, args.calls)
     print(f"model.predict {predict * 1e6:.1f} us/call, FrozenPrimitive.act {frozen * 1e6:.1f} us/call")
     print(f"speed-up of the frozen path {predict / frozen:.1f}x")

@@ -402,13 +402,14 @@ def held_out_diversity(
     seed: int = 0,
     n_latents: int = 8,
     n_starts: int = 4,
-    n_fit_episodes: int = 32,
+    n_fit_episodes: int = 96,
     readout_iterations: int = 2000,
 ) -> HeldOutDiversity:
     """
     Measure what z does in ``primitive`` (see :class:`HeldOutDiversity`) on deterministic episodes with z from N(0,
     I): the read-out is fitted on ``n_fit_episodes`` episodes, each with its own z and its own start (so that it
-    must generalise across both), and scored on a test grid of ``n_latents`` other z each run from the same
+    must generalise across both; fewer give a looser bound: on the shipped place-towards-arm 32 gave -0.65 nats, 96
+    gave +0.15), and scored on a test grid of ``n_latents`` other z each run from the same
     ``n_starts`` other starts, on which (c) is taken too.
 
     :param primitive: the frozen primitive (with its discriminator for (a))

@@ -178,7 +178,7 @@ def held_out_entry(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[
 
 #: how the manifest's diversity figures are measured (sb3_sbd.diversity.held_out_diversity with its defaults)
 HELD_OUT_PROTOCOL = (
-    "deterministic episodes no discriminator trained on: the read-out is fitted on 32 episodes, each with its own z "
+    "deterministic episodes no discriminator trained on: the read-out is fitted on 96 episodes, each with its own z "
     "~ N(0, I) and start, and scored on 8 other z x 4 other starts, where the z shares of behaviour variance are taken"
 )
 
