@@ -4,6 +4,7 @@ import configparser
 import importlib
 import pathlib
 import runpy
+import subprocess
 import sys
 
 import pytest
@@ -60,3 +61,32 @@ def test_console_script_is_the_front_door():
     name, _, target = (part.strip() for part in script.partition("="))
     module, _, function = target.partition(":")
     assert name == "sb3-sbd" and getattr(importlib.import_module(module), function) is cli.main
+
+
+def test_importing_the_package_imports_no_command_module():
+    """``python -m sb3_sbd.<command>`` warns (runpy's RuntimeWarning) when ``import sb3_sbd`` already imported it."""
+    modules = [command.module for command in ALL.values()]
+    code = f"import sys, sb3_sbd; print([m for m in {modules!r} if m in sys.modules])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_python_dash_m_methods_runs_without_a_warning():
+    """The README's form, ``python -m sb3_sbd.methods ...``, as a new process with runpy's warning made an error."""
+    run = subprocess.run(
+        [sys.executable, "-W", "error::RuntimeWarning", "-m", "sb3_sbd.methods", "list"], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "RuntimeWarning" not in run.stderr and "modular-sbd" in run.stdout
+
+
+def test_lazy_public_names_are_the_modules_own():
+    import sb3_sbd
+    from sb3_sbd import composed_env, evaluate_meta, shipped_meta
+
+    assert sb3_sbd.make_composed_env is composed_env.make_composed_env
+    assert sb3_sbd.evaluate_shipped_meta is evaluate_meta.evaluate_shipped_meta
+    assert sb3_sbd.shipped_meta_policies is shipped_meta.shipped_meta_policies
+    assert sb3_sbd.load_shipped_meta_policy is shipped_meta.load_shipped_meta_policy
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        _ = sb3_sbd.no_such_name
