@@ -3,7 +3,8 @@ Import hook that plugs sb3-sbd into RL Zoo (``rl_zoo3 train/enjoy --algo sac_sbd
 ``sb3_sbd_zoo.pth``. It imports only the standard library; sb3_sbd itself is imported once rl_zoo3 is. Errors are
 not swallowed: if sb3_sbd fails to import, importing rl_zoo3 fails with the cause. Set ``SB3_SBD_NO_ZOO_HOOK=1`` to
 turn the hook off. What it does to each module is in ``sb3_sbd.zoo`` and ``sb3_sbd.zoo_headless`` (``_TARGETS``):
-register the algorithms, make their yml the default config and, without a display, keep ``enjoy`` from opening a
+register the algorithms, make their yml the default config, check ``rl_zoo3 train``'s env id and resume path
+before RL Zoo reads them and, without a display, keep ``enjoy`` from opening a
 window for sb3-sbd's envs and make ``plot_train`` save its figure.
 """
 
@@ -21,6 +22,7 @@ from typing import Any
 _TARGETS = {
     "rl_zoo3.utils": ("sb3_sbd.zoo.register_algos", "sb3_sbd.zoo_headless.render_without_display"),
     "rl_zoo3.exp_manager": ("sb3_sbd.zoo.patch_experiment_manager",),
+    "rl_zoo3.train": ("sb3_sbd.zoo.patch_train",),
     "rl_zoo3.plots.plot_train": ("sb3_sbd.zoo_headless.save_plots_without_display",),
 }
 

@@ -33,6 +33,8 @@ from sb3_sbd.wrappers.latent import LatentVecEnv
 FORMAT = "sb3-sbd-checkpoint-1"
 #: The model attribute that carries a checkpoint's record into the zip's JSON (removed again right after saving).
 RECORD = "sb3_sbd_checkpoint"
+#: The checkpoint zips of :class:`ResumableCheckpointCallback` with its default ``name_prefix``.
+CHECKPOINT_GLOB = "checkpoint_*_steps.zip"
 _BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 _BUFFER_SUFFIX = ".replay_buffer.npz"
 _VECNORMALIZE_SUFFIX = ".vecnormalize.pkl"
@@ -138,6 +140,25 @@ def _steps_of(buffer: pathlib.Path) -> int:
         return int(buffer.name.removesuffix(_BUFFER_SUFFIX).removesuffix("_steps").rsplit("_", 1)[-1])
     except ValueError:
         return -1
+
+
+def checkpoint_steps(path: str | pathlib.Path) -> int:
+    """The step count in a checkpoint's file name (``checkpoint_3000_steps.zip``: 3000; -1 for another name)."""
+    try:
+        return int(pathlib.Path(path).name.removesuffix(".zip").removesuffix("_steps").rsplit("_", 1)[-1])
+    except ValueError:
+        return -1
+
+
+def latest_checkpoint(run_dir: str | pathlib.Path, name_prefix: str = "checkpoint") -> pathlib.Path | None:
+    """
+    The newest checkpoint zip of a run folder (the most steps, by its name), or None when it holds none.
+
+    :param run_dir: the folder the checkpoints are in (an RL Zoo run folder)
+    :param name_prefix: the callback's ``name_prefix``
+    """
+    found = [p for p in pathlib.Path(run_dir).glob(f"{name_prefix}_*_steps.zip") if checkpoint_steps(p) >= 0]
+    return max(found, key=checkpoint_steps, default=None)
 
 
 def save_checkpoint(model: BaseAlgorithm, path: str | pathlib.Path, save_replay_buffer: bool = True) -> pathlib.Path:
@@ -442,8 +463,14 @@ def zoo_learn(original_learn: Any, manager: Any, model: BaseAlgorithm) -> None:
     :class:`ResumableCheckpointCallback` and a message saying how far it got.
     """
     if getattr(manager, "_sb3_sbd_resumed", False):
-        remaining = max(0, int(manager.n_timesteps) - model.num_timesteps)
-        print(f"Resuming at step {model.num_timesteps}: {remaining} steps to the target of {int(manager.n_timesteps)}")
+        target = int(manager.n_timesteps)
+        remaining = max(0, target - model.num_timesteps)
+        print(
+            f"Resuming {manager.trained_agent} at step {model.num_timesteps}: -n (or the yml's n_timesteps) is the "
+            f"run's total, so {remaining} steps are left to the target of {target}"
+            + ("" if remaining else "; pass a larger -n to train on")
+            + f". The resumed run writes to {manager.save_path} (RL Zoo gives every run a new folder)"
+        )
         original_learn(manager, _LearnOn(model, remaining))
     else:
         original_learn(manager, model)

@@ -12,6 +12,7 @@ works. From Python, calling :func:`register_algos` does the same.
 
 from __future__ import annotations
 
+import difflib
 import functools
 import pathlib
 import sys
@@ -207,12 +208,135 @@ def train(argv: Sequence[str]) -> None:
     import rl_zoo3.train
 
     register_algos()
+    patch_train(rl_zoo3.train)
     saved = sys.argv
     sys.argv = ["rl_zoo3 train", *argv]
     try:
         rl_zoo3.train.train()
     finally:
         sys.argv = saved
+
+
+def _option(argv: Sequence[str], *names: str) -> tuple[int, str, bool] | None:
+    """
+    Where the last ``NAME VALUE`` or ``--name=VALUE`` of ``argv`` is: (index of the token that holds the value, the
+    value, whether it is the ``=`` form), or None.
+    """
+    found = None
+    for i, token in enumerate(argv):
+        if token in names and i + 1 < len(argv):
+            found = (i + 1, argv[i + 1], False)
+        elif token.startswith("--") and "=" in token and token.partition("=")[0] in names:
+            found = (i, token.partition("=")[2], True)
+    return found
+
+
+def _values(argv: Sequence[str], *names: str) -> list[str]:
+    """The values of an ``nargs="+"`` option (the tokens after it up to the next option)."""
+    for i, token in enumerate(argv):
+        if token in names:
+            values = []
+            for value in argv[i + 1 :]:
+                if value.startswith("-"):
+                    break
+                values.append(value)
+            return values
+    return []
+
+
+def close_env_ids(env_id: str, n: int = 5) -> list[str]:
+    """The registered gymnasium ids closest to ``env_id`` (sb3-sbd's envs first among equals)."""
+    import gymnasium as gym
+
+    from sb3_sbd.envs import ENV_IDS
+
+    registered = sorted(gym.envs.registry, key=lambda name: name not in ENV_IDS)
+    return difflib.get_close_matches(env_id, registered, n=n, cutoff=0.5)
+
+
+def unknown_env_message(env_id: str) -> str:
+    """One line for an env id that gymnasium does not know, with the registered ids close to it."""
+    from sb3_sbd.envs import ENV_IDS
+
+    close = close_env_ids(env_id)
+    hint = f"did you mean {', '.join(close)}?" if close else f"sb3-sbd's envs: {', '.join(ENV_IDS)}"
+    return f"Unknown env id {env_id!r}: {hint}"
+
+
+def check_train_arguments(argv: Sequence[str]) -> list[str]:
+    """
+    ``rl_zoo3 train``'s arguments checked before RL Zoo reads them, so that a mistake is one line that says what was
+    looked for, not a traceback or, worse, a new run: an env id that is not registered (with the registered ids
+    close to it), and a resume (``-i``/``--trained-agent``) from an empty path (a ``$(ls ...)`` that matched
+    nothing, which RL Zoo would take for no ``-i`` at all and start from scratch), a missing file or an unreadable
+    checkpoint. ``-i`` of a run folder stands for the newest checkpoint in it (:func:`sb3_sbd.checkpoints.latest_checkpoint`).
+
+    :param argv: the arguments after ``rl_zoo3 train``
+    :return: the arguments to run, ``-i <folder>`` replaced by ``-i <its newest checkpoint>``
+    :raises SystemExit: with the message, for each of the mistakes above
+    """
+    import importlib
+
+    import gymnasium as gym
+
+    argv = list(argv)
+    env = _option(argv, "--env")
+    if env is not None:
+        for module in _values(argv, "--gym-packages"):
+            importlib.import_module(module)
+        if env[1] not in gym.envs.registry:
+            raise SystemExit(f"rl_zoo3 train: {unknown_env_message(env[1])}")
+    given = _option(argv, "-i", "--trained-agent")
+    if given is None:
+        return argv
+    index, value, inline = given
+    algo = (_option(argv, "--algo") or (0, "<algo>", False))[1]
+    runs = pathlib.Path((_option(argv, "-f", "--log-folder") or (0, "logs", False))[1]) / algo
+    env_id = env[1] if env is not None else "<env>"
+    if not value.strip():
+        found = sorted(runs.glob(f"{env_id}_*/{checkpoints.CHECKPOINT_GLOB}"), key=checkpoints.checkpoint_steps)
+        where = f"the newest under {runs}: {found[-1]}" if found else f"there is none under {runs}"
+        raise SystemExit(
+            "rl_zoo3 train: -i was given an empty path, so there is nothing to resume (RL Zoo would start a new run "
+            f"from scratch); give a checkpoint ({where}) or a run folder, whose newest checkpoint is resumed"
+        )
+    path = pathlib.Path(value)
+    if path.is_dir():
+        latest = checkpoints.latest_checkpoint(path)
+        if latest is None:
+            raise SystemExit(f"rl_zoo3 train: -i {path}: the folder holds no {checkpoints.CHECKPOINT_GLOB} to resume from")
+        print(f"Resuming from the newest checkpoint of {path}: {latest.name}")
+        argv[index] = f"--trained-agent={latest}" if inline else str(latest)
+        return argv
+    if not path.is_file() or path.suffix != ".zip":
+        near = sorted(p.name for p in path.parent.glob(checkpoints.CHECKPOINT_GLOB)) if path.parent.is_dir() else []
+        besides = f"; the checkpoints beside it: {', '.join(near)}" if near else f"; {path.parent} holds no checkpoint"
+        what = "no such file" if not path.is_file() else "not a model zip"
+        raise SystemExit(f"rl_zoo3 train: -i {path}: {what}{besides}")
+    try:
+        checkpoints.read_checkpoint_record(path)
+    except ValueError as e:
+        raise SystemExit(f"rl_zoo3 train: -i {path}: not a readable model or checkpoint ({e})") from None
+    return argv
+
+
+def patch_train(train_module: ModuleType | None = None) -> None:
+    """Make ``rl_zoo3.train.train`` check its command line first (:func:`check_train_arguments`)."""
+    if train_module is None:
+        import rl_zoo3.train
+
+        train_module = rl_zoo3.train
+    original = train_module.train
+    if getattr(original, "_sb3_sbd_patched", False):
+        return
+
+    @functools.wraps(original)
+    def checked_train(*args: Any, **kwargs: Any) -> Any:
+        sys.argv[1:] = check_train_arguments(sys.argv[1:])
+        return original(*args, **kwargs)
+
+    checked_train._sb3_sbd_patched = True  # type: ignore[attr-defined]
+    train_module.train = checked_train  # type: ignore[attr-defined]
 
 
 def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> None:

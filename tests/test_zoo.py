@@ -11,8 +11,9 @@ import toy_envs  # noqa: F401  (registers PointReach-v0)
 import yaml
 
 from sb3_sbd import SACSBD
+from sb3_sbd.checkpoints import latest_checkpoint
 from sb3_sbd.envs import ENV_IDS
-from sb3_sbd.zoo import ZOO_ALGOS, default_config, read_entry, register_algos
+from sb3_sbd.zoo import ZOO_ALGOS, check_train_arguments, default_config, read_entry, register_algos
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
 
@@ -138,3 +139,67 @@ def test_resumed_run_refuses_what_the_constructor_refuses(tmp_path):
     result = subprocess.run(resume, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
     assert result.returncode != 0
     assert "diversity_coef must be a finite number >= 0, got -1" in result.stderr
+
+
+def resume_argv(*extra: str) -> list[str]:
+    return ["--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", *extra]
+
+
+def test_a_resume_from_an_empty_path_is_refused_not_started_from_scratch(tmp_path, monkeypatch):
+    """`-i "$(ls ... | head -1)"` of a glob that matched nothing: RL Zoo would take it for no -i and train anew."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit, match=r"-i was given an empty path.*there is none under logs/sac_sbd"):
+        check_train_arguments(resume_argv("-i", ""))
+    run = tmp_path / "logs" / "sac_sbd" / "JacoPick-v0_1"
+    run.mkdir(parents=True)
+    for steps in (2000, 10000, 300):
+        (run / f"checkpoint_{steps}_steps.zip").write_bytes(b"")
+    newest = r"the newest under logs/sac_sbd: logs/sac_sbd/JacoPick-v0_1/checkpoint_10000_steps\.zip"
+    with pytest.raises(SystemExit, match=newest):
+        check_train_arguments(resume_argv("--trained-agent", " "))
+
+
+def test_a_resume_from_a_run_folder_takes_its_newest_checkpoint(tmp_path, capsys):
+    run = tmp_path / "JacoPick-v0_1"
+    with pytest.raises(SystemExit, match="holds no checkpoint_"):
+        check_train_arguments(resume_argv("-i", str(tmp_path)))
+    run.mkdir()
+    for steps in (2000, 10000, 300):
+        (run / f"checkpoint_{steps}_steps.zip").write_bytes(b"")
+    (run / "JacoPick-v0.zip").write_bytes(b"")
+    assert latest_checkpoint(run) == run / "checkpoint_10000_steps.zip"
+    argv = check_train_arguments(resume_argv("-i", str(run), "-n", "20000"))
+    assert argv == resume_argv("-i", str(run / "checkpoint_10000_steps.zip"), "-n", "20000")
+    assert "checkpoint_10000_steps.zip" in capsys.readouterr().out
+    inline = check_train_arguments(resume_argv(f"--trained-agent={run}"))[-1]
+    assert inline == f"--trained-agent={run}/checkpoint_10000_steps.zip"
+
+
+def test_a_missing_or_unreadable_checkpoint_is_named(tmp_path):
+    run = tmp_path / "JacoPick-v0_1"
+    run.mkdir()
+    (run / "checkpoint_300_steps.zip").write_bytes(b"not a zip")
+    beside = r"checkpoint_400_steps\.zip: no such file; the checkpoints beside it: checkpoint_300"
+    with pytest.raises(SystemExit, match=beside):
+        check_train_arguments(resume_argv("-i", str(run / "checkpoint_400_steps.zip")))
+    with pytest.raises(SystemExit, match=r"checkpoint_300_steps\.zip: not a readable model or checkpoint"):
+        check_train_arguments(resume_argv("-i", str(run / "checkpoint_300_steps.zip")))
+    (run / "notes.txt").write_text("")
+    with pytest.raises(SystemExit, match=r"notes\.txt: not a model zip"):
+        check_train_arguments(resume_argv("-i", str(run / "notes.txt")))
+
+
+def test_a_wrong_env_id_is_one_line_with_the_close_ids():
+    with pytest.raises(SystemExit) as exit_:
+        check_train_arguments(["--algo", "sac_sbd", "--env", "JacoPik-v0"])
+    message = str(exit_.value)
+    assert "\n" not in message and "Unknown env id 'JacoPik-v0': did you mean JacoPick-v0" in message
+    assert check_train_arguments(["--algo", "sac_sbd", "--env", "JacoPick-v0", "-n", "5"])[-1] == "5", "a good line passes"
+
+
+def test_rl_zoo3_train_checks_its_arguments_through_the_hook(tmp_path):
+    """The literal command, as a new process: the hook puts the check in front of rl_zoo3's own train()."""
+    command = [sys.executable, "-m", "rl_zoo3.cli", "train", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-i", ""]
+    result = subprocess.run(command, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 1 and "-i was given an empty path" in result.stderr, result.stderr[-2000:]
+    assert not (tmp_path / "logs").exists(), "no run was started"
