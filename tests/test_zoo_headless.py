@@ -102,3 +102,45 @@ def test_plots_without_display_are_saved(tmp_path, monkeypatch, capsys):
     plt.close("all")
     assert (tmp_path / "training_success_rate.png").read_bytes()[:4] == b"\x89PNG"
     assert "saved the figure to training_success_rate.png" in capsys.readouterr().err
+
+
+def write_monitor(run, episodes: int) -> None:
+    run.mkdir(parents=True)
+    lines = ['#{"t_start": 0.0, "env_id": "JacoPick-v0"}', "r,l,t,is_success"]
+    lines += [f"1.0,100,{i}.0,{i % 2}" for i in range(episodes)]
+    (run / "0.monitor.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_plot_train_refuses_an_empty_figure_and_says_which_window_plots(tmp_path):
+    """30 episodes against plot_train's 100-episode window: it would save a blank figure and exit 0."""
+    argv = ["-a", "sac_sbd", "-e", "JacoPick-v0", "-f", str(tmp_path), "-y", "success"]
+    with pytest.raises(SystemExit, match="no run folder of JacoPick-v0"):
+        zoo_headless.check_plot_train(argv)
+    write_monitor(tmp_path / "sac_sbd" / "JacoPick-v0_1", 30)
+    with pytest.raises(SystemExit) as exit_:
+        zoo_headless.check_plot_train(argv)
+    assert "window of 100 (-w)" in str(exit_.value) and "JacoPick-v0_1: 30" in str(exit_.value)
+    assert "rerun with -w 6 (at most 30)" in str(exit_.value)
+    assert zoo_headless.check_plot_train([*argv, "-w", "6"]).episode_window == 6
+
+
+def test_plot_train_without_display_saves_beside_the_runs(tmp_path, monkeypatch, capsys):
+    """The README's plot_train, in this process, headless: the curve is drawn and saved under <exp-folder>/<algo>."""
+    import importlib
+
+    plot_module = importlib.import_module("rl_zoo3.plots.plot_train")  # rl_zoo3.plots.plot_train is also the function
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
+    write_monitor(tmp_path / "logs" / "sac_sbd" / "JacoPick-v0_1", 30)
+    monkeypatch.setattr(plot_module, "plt", plot_module.plt)
+    monkeypatch.setattr(plot_module, "plot_train", plot_module.plot_train)
+    zoo_headless.save_plots_without_display(plot_module)
+    monkeypatch.setattr(
+        sys, "argv", ["plot_train", "-a", "sac_sbd", "-e", "JacoPick-v0", "-f", "logs", "-y", "success", "-w", "6"]
+    )
+    plot_module.plot_train()
+    lines = plot_module.plt.gcf().axes[0].get_lines()
+    plt.close("all")
+    assert len(lines) == 1 and len(lines[0].get_xdata()) == 25, "one run's moving average of 6 over 30 episodes"
+    assert (tmp_path / "logs" / "sac_sbd" / "training_success_rate.png").read_bytes()[:4] == b"\x89PNG"
+    assert "saved the figure to logs/sac_sbd/training_success_rate.png" in capsys.readouterr().err
