@@ -11,23 +11,34 @@ says how to make them and exits with 2), and chooses the evaluation schedule tha
     python -m sb3_sbd.methods list
     python -m sb3_sbd.methods train rl-sbd AntPush-v0 --seeds 0 1 2
     python -m sb3_sbd.methods train all all -n 20000 --eval-episodes 10     # a quick pass over everything
+    python -m sb3_sbd.methods train all all -n 20000 --eval-episodes 10 --resume   # after a Ctrl-C: the rest
     python -m sb3_sbd.methods primitives modular-sbd JacoPickPushPlace-v0  # trains the primitives it needs
+
+``train`` says before each run which of how many it is and, after the first, about how long the rest will take.
+Ctrl-C stops the whole sweep, not only the run it is in: RL Zoo saves that run's model (and, where its yml has a
+:class:`~sb3_sbd.checkpoints.ResumableCheckpointCallback`, a checkpoint), and the runner says how to go on:
+the same command with ``--resume`` skips the runs that finished and resumes the interrupted one from its newest
+checkpoint (a run without checkpoints starts again).
 """
 
 from __future__ import annotations
 
 import argparse
 import pathlib
+import signal
 import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from sb3_sbd.checkpoints import latest_checkpoint
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.primitives import shipped_primitives
 from sb3_sbd.recipes import PrimitiveRecipe, command_line, find_recipe, log_folder, name_of_folder
+from sb3_sbd.safe_yaml import load_yaml
 from sb3_sbd.zoo import hyperparams_dir, read_run
 from sb3_sbd.zoo import train as zoo_train
 
@@ -233,6 +244,87 @@ def load_meta_run(
     return run.env_id, wrapper, freeze_meta_policy(model, vec_normalize, metadata)
 
 
+def run_steps(method: str, task: str, n_timesteps: int | None = None) -> int:
+    """The steps a run of the method on the task trains for (``n_timesteps``, else the yml's budget)."""
+    return int(n_timesteps or hyperparams(method, task)["n_timesteps"])
+
+
+def run_folders(log_folder: str | pathlib.Path, method: str, task: str, seed: int) -> list[pathlib.Path]:
+    """
+    The RL Zoo run folders of a method on a task with that seed under a runner's log folder
+    (``<log_folder>/<method>/<algo>/<task>_<n>``, the seed read from ``<task>/args.yml``), oldest first.
+    """
+    algo_dir = pathlib.Path(log_folder) / method / get_method(method).algo
+    found = []
+    for folder in algo_dir.glob(f"{task}_*") if algo_dir.is_dir() else []:
+        args_file = folder / task / "args.yml"
+        suffix = folder.name.removeprefix(f"{task}_")
+        if not suffix.split("_")[0].isdigit() or not args_file.is_file():
+            continue
+        try:
+            args = dict(load_yaml(args_file))
+        except (ValueError, TypeError):
+            continue
+        if args.get("seed") == seed:
+            found.append(folder)
+    return sorted(found, key=lambda folder: int(folder.name.removeprefix(f"{task}_").split("_")[0]))
+
+
+def finished_run(folders: Sequence[pathlib.Path], steps: int) -> pathlib.Path | None:
+    """The first of these run folders whose final model reached ``steps`` (its training target), or None."""
+    for folder in folders:
+        try:
+            run = read_run(folder)
+        except (FileNotFoundError, ValueError):
+            continue
+        if run.finished and run.target == steps:
+            return folder
+    return None
+
+
+def resume_point(folders: Sequence[pathlib.Path]) -> pathlib.Path | None:
+    """The newest checkpoint of these run folders (the last folder that has one), or None."""
+    for folder in reversed(folders):
+        if (checkpoint := latest_checkpoint(folder)) is not None:
+            return checkpoint
+    return None
+
+
+def _duration(seconds: float) -> str:
+    minutes = round(seconds / 60)
+    return f"{seconds:.0f} s" if seconds < 90 else f"{minutes} min" if minutes < 90 else f"{seconds / 3600:.1f} h"
+
+
+class _StopOnCtrlC:
+    """
+    Within the block, Ctrl-C (SIGINT) raises ``KeyboardInterrupt`` as usual, which RL Zoo catches to save the run,
+    and is remembered, so that the caller stops the sweep instead of starting the next run.
+    """
+
+    def __init__(self) -> None:
+        self.interrupted = False
+        self._previous: Any = None
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        self.interrupted = True
+        raise KeyboardInterrupt
+
+    def __enter__(self) -> _StopOnCtrlC:
+        try:
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        except ValueError:  # not the main thread: signals stay as they are
+            self._previous = None
+        return self
+
+    def __exit__(self, kind: Any, value: Any, traceback: Any) -> bool:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        if kind is KeyboardInterrupt:  # outside RL Zoo's learn (building the envs): the same stop
+            self.interrupted = True
+            return True
+        return False
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m sb3_sbd methods", description=__doc__.split("\n\n")[0].strip())
     commands = parser.add_subparsers(dest="command", required=True)
@@ -253,6 +345,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("-f", "--log-folder", default="logs", help="root of the runs: <log-folder>/<method>/<algo>/<task>_<n>")
     train.add_argument("--eval-episodes", type=int, default=100, help="deterministic episodes per evaluation")
     train.add_argument("--n-evals", type=int, default=10, help="evaluations per run, the last at the end of training")
+    train.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the runs that finished (same method, task, seed and steps under the log folder) and resume an "
+        "interrupted one from its newest checkpoint: the same command again after a Ctrl-C",
+    )
     return parser
 
 
@@ -290,18 +388,55 @@ def main(argv: Sequence[str] | None = None) -> int:
     if missing:
         skipped = ", ".join(f"{get_method(m).label} on {t}" for m, t in missing)
         print(f"Skipping {skipped}: primitives missing (how to make them is printed at the end)", file=sys.stderr)
-    for method in methods:
-        for task in tasks:
-            if (method, task) in missing:
-                continue
-            for seed in args.seeds:
-                run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
-                print(command_line([*run, *zoo_args]))
-                zoo_train([*run, *zoo_args])
+    planned = [(m, t, seed) for m in methods for t in tasks if (m, t) not in missing for seed in args.seeds]
+    stopped = sweep(planned, args, zoo_args)
+    if stopped:
+        return 130
     if missing:
         print("\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items()), file=sys.stderr)
         return 2
     return 0
+
+
+def sweep(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo_args: Sequence[str]) -> bool:
+    """
+    Run the planned (method, task, seed) runs one after the other, each announced with its place in the sweep and,
+    after the first, an estimate of the time left; return whether Ctrl-C stopped the sweep (then say how to go on).
+    """
+    steps = [run_steps(m, t, args.n_timesteps) for m, t, _ in planned]
+    print(f"{len(planned)} run{'s' * (len(planned) != 1)}, {sum(steps):,} steps in all (meta steps for the modular methods)")
+    spent, trained = 0.0, 0
+    for k, ((method, task, seed), n) in enumerate(zip(planned, steps, strict=True), 1):
+        label = f"run {k} of {len(planned)}: {get_method(method).label} on {task}, seed {seed}, {n:,} steps"
+        folders = run_folders(args.log_folder, method, task, seed) if args.resume else []
+        if args.resume and (done := finished_run(folders, n)) is not None:
+            print(f"{label}: finished already in {done}, skipped")
+            continue
+        run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
+        checkpoint = resume_point(folders) if args.resume else None
+        if checkpoint is not None:
+            run += ["-i", str(checkpoint)]
+        left = sum(steps[k - 1 :])
+        estimate = f"; about {_duration(spent / trained * left)} left at the speed so far" if trained else ""
+        print(f"{label}{' (resumed from ' + str(checkpoint) + ')' if checkpoint else ''}{estimate}", flush=True)
+        print(command_line([*run, *zoo_args]))
+        start = time.monotonic()
+        with _StopOnCtrlC() as ctrl_c:
+            zoo_train([*run, *zoo_args])
+        if ctrl_c.interrupted:
+            latest = run_folders(args.log_folder, method, task, seed)[-1:]
+            where = f" in {latest[0]}" if latest else ""
+            saved = resume_point(latest) if latest else None
+            then = f"resumes it from {saved}" if saved else "starts it again (its yml saves no checkpoint)"
+            print(
+                f"\nStopped by Ctrl-C in {label}{where}. {k - 1} run(s) before it finished. The same command with "
+                f"--resume skips the finished runs, {then}, and runs the {len(planned) - k} after it.",
+                file=sys.stderr,
+            )
+            return True
+        spent += time.monotonic() - start
+        trained += n
+    return False
 
 
 if __name__ == "__main__":

@@ -7,12 +7,15 @@ import io
 import json
 import pathlib
 import shutil
+import signal
+import zipfile
 from collections.abc import Iterator
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+import yaml
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 from toy_envs import TwoPointReach
@@ -415,3 +418,54 @@ def test_train_all_runs_what_it_can_then_says_what_it_skipped(tmp_path, monkeypa
     assert err.startswith("Skipping Modular on AntPush-v0, Modular-SBD on AntPush-v0: primitives missing")
     last = err.strip().splitlines()[-1]
     assert last.startswith("  rl_zoo3 train --algo sac_sbd --env AntMove"), "how to make them comes last"
+
+
+def fake_run(argv: list[str], reached: int, checkpoint: int | None = None) -> pathlib.Path:
+    """What RL Zoo leaves of a run of these arguments: args.yml, a final model reaching ``reached`` of its target."""
+    task, seed, steps = argv[argv.index("--env") + 1], int(argv[argv.index("--seed") + 1]), int(argv[argv.index("-n") + 1])
+    algo_dir = pathlib.Path(argv[argv.index("-f") + 1]) / argv[argv.index("--algo") + 1]
+    run = algo_dir / f"{task}_{len(list(algo_dir.glob(f'{task}_*'))) + 1}"
+    (run / task).mkdir(parents=True)
+    (run / task / "args.yml").write_text(yaml.dump({"env": task, "seed": seed}))
+    with zipfile.ZipFile(run / f"{task}.zip", "w") as archive:
+        archive.writestr("data", json.dumps({"num_timesteps": reached, "_total_timesteps": steps}))
+    if checkpoint is not None:
+        (run / f"checkpoint_{checkpoint}_steps.zip").write_bytes(b"")
+    return run
+
+
+def test_ctrl_c_stops_the_whole_sweep_and_resume_runs_the_rest(tmp_path, monkeypatch, capsys):
+    """RL Zoo catches the KeyboardInterrupt of Ctrl-C and saves the run; the runner must not start the next run."""
+    monkeypatch.chdir(tmp_path)
+    trained: list[list[str]] = []
+    interrupt_at = [2]
+
+    def zoo_train(argv: list[str]) -> None:
+        trained.append(argv)
+        if len(trained) in interrupt_at:  # Ctrl-C in the second run, caught as rl_zoo3's ExperimentManager.learn does
+            interrupt_at.clear()
+            with contextlib.suppress(KeyboardInterrupt):
+                signal.raise_signal(signal.SIGINT)
+            fake_run(argv, reached=40, checkpoint=30)
+        else:
+            fake_run(argv, reached=100)
+
+    monkeypatch.setattr(methods, "zoo_train", zoo_train)
+    assert main(["train", "rl", "JacoBarMoving-v0", "-n", "100", "--seeds", "0", "1", "2"]) == 130
+    assert len(trained) == 2, "the third run did not start"
+    captured = capsys.readouterr()
+    assert "3 runs, 300 steps in all" in captured.out
+    assert "run 2 of 3: RL on JacoBarMoving-v0, seed 1, 100 steps; about " in captured.out, "an estimate after run 1"
+    assert "Stopped by Ctrl-C in run 2 of 3: RL on JacoBarMoving-v0, seed 1" in captured.err
+    assert "--resume skips the finished runs, resumes it from logs/rl/sac/JacoBarMoving-v0_2/checkpoint_30_steps.zip" in (
+        captured.err
+    )
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler, "Ctrl-C is the default again"
+
+    trained.clear()
+    assert main(["train", "rl", "JacoBarMoving-v0", "-n", "100", "--seeds", "0", "1", "2", "--resume"]) == 0
+    out = capsys.readouterr().out
+    assert "run 1 of 3: RL on JacoBarMoving-v0, seed 0, 100 steps: finished already in logs/rl/sac/JacoBarMoving-v0_1" in out
+    assert [argv[argv.index("--seed") + 1] for argv in trained] == ["1", "2"]
+    assert trained[0][-2:] == ["-i", "logs/rl/sac/JacoBarMoving-v0_2/checkpoint_30_steps.zip"], "seed 1 resumes"
+    assert "-i" not in trained[1], "seed 2 starts from scratch"
