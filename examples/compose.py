@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import importlib
 import pathlib
 import sys
 from collections.abc import Sequence
@@ -36,9 +37,11 @@ from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
 from sb3_sbd.methods import missing_primitives_message as missing_primitives_message_for
 from sb3_sbd.policies.meta_policy import MetaPolicy
+from sb3_sbd.primitives.shipped import close_primitive_names, served_agents, shipped_primitives
 from sb3_sbd.progress import ProgressLog
-from sb3_sbd.rendering import check_rendering
+from sb3_sbd.rendering import check_rendering, save_video
 from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
+from sb3_sbd.zoo import unknown_env_message
 
 # The default primitives, T_low and PPO settings of a task are those of its RL Zoo entry (hyperparams/ppo.yml for
 # Modular-SBD, hyperparams/ppo_modular.yml for Modular), so that this script and
@@ -78,10 +81,17 @@ def normalize_settings(env_id: str, modular: bool) -> dict[str, Any] | None:
     return {"gamma": entry.get("gamma", 0.99), **(normalize if isinstance(normalize, dict) else {})}
 
 
+class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's defaults in the help, except where the help says the default itself or there is none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or "default" in (action.help or "").lower():
+            return action.help
+        return super()._get_help_string(action)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0].strip(), formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].strip(), formatter_class=_HelpWithDefaults)
     parser.add_argument(
         "--env",
         default="JacoPickPushPlace-v0",
@@ -104,7 +114,17 @@ def build_parser() -> argparse.ArgumentParser:
         "diversity-0 ones",
     )
     parser.add_argument(
-        "--skill-interval", type=int, default=None, help="T_low, env steps per meta step (default: 1 for Jaco, 5 for Ant)"
+        "--allow-other-agents",
+        action="store_true",
+        help="let a primitive act for another agent than it was trained for (jaco/pick-right and "
+        "jaco/place-towards-arm on the left arm, as Bar-Moving's yml does; their manifests' also_evaluated give "
+        "their success there)",
+    )
+    parser.add_argument(
+        "--skill-interval",
+        type=int,
+        default=None,
+        help="T_low, env steps per meta step (default: the task's yml entry, 1 for Jaco and 5 for Ant; else 1)",
     )
     parser.add_argument("--timesteps", type=int, default=10_000, help="PPO training steps (meta steps)")
     parser.add_argument("--n-envs", type=int, default=1, help="parallel training envs (DummyVecEnv)")
@@ -121,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: logs/compose/<env>_<method>_seed<seed>)",
     )
     parser.add_argument("--video", action="store_true", help="write an mp4 of one deterministic composed episode")
+    parser.add_argument("--video-slowdown", type=int, default=5, help="how many times slower than real time the video plays")
     parser.add_argument("--verbose", type=int, default=0, help="PPO verbosity (0: quiet, 1: training logs)")
     return parser
 
@@ -145,8 +166,46 @@ def missing_primitives_message(args: argparse.Namespace, primitives: dict[str, l
     if not missing:
         return None
     if args.primitive:
-        return f"Missing primitive(s): {', '.join(missing)}."
+        lines = [f"No such primitive: {', '.join(missing)} (neither a file nor a shipped name)."]
+        for path in missing:
+            close = close_primitive_names(path)
+            if close:
+                lines.append(f"  {path}: did you mean {', '.join(close)}?")
+        lines.append(f"Shipped: {', '.join(shipped_primitives())}")
+        return "\n".join(lines)
     return missing_primitives_message_for(METHOD[args.modular], args.env, missing)
+
+
+def check_env(env_id: str) -> str | None:
+    """Why ``env_id`` cannot be made (one line, with the registered ids close to it), or None when it can."""
+    module, _, name = env_id.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            return f"--env {env_id}: cannot import {module} ({e})"
+    return None if name in gym.envs.registry else f"--env: {unknown_env_message(name)}"
+
+
+def agents_message(env_id: str, primitives: dict[str, list[str]]) -> str | None:
+    """Which of the env's agents have no primitive, or which given agents the env lacks, with what could serve them."""
+    agents = [agent.name for agent in getattr(gym.make(env_id).unwrapped, "agents", [])]
+    missing = [agent for agent in agents if agent not in primitives]
+    unknown = [agent for agent in primitives if agent not in agents]
+    if not missing and not unknown:
+        return None
+    lines = [f"{env_id}'s agents are {', '.join(agents)}; every one needs at least one --primitive AGENT=PATH."]
+    if unknown:
+        lines.append(f"  {env_id} has no agent {', '.join(unknown)}")
+    served = {name: served_agents(name) for name in shipped_primitives()}
+    for agent in missing:
+        own = [name for name, agents in served.items() if agent.startswith(next(iter(agents)))]  # "ant" serves "ant0"
+        other = [name for name, agents in served.items() if next(iter(agents)) != agent and agents.get(agent, 0) > 0]
+        hint = f"shipped for it: {', '.join(own)}" if own else "none is shipped for it"
+        if other:
+            hint += f"; with --allow-other-agents also {', '.join(other)}"
+        lines.append(f"  no primitive for agent {agent} ({hint})")
+    return "\n".join(lines)
 
 
 def wrap(
@@ -159,25 +218,29 @@ def wrap(
     return FlatHybridAction(hierarchical) if behavior else hierarchical
 
 
-def record_video(model: FrozenMetaPolicy, args: argparse.Namespace, wrapper: functools.partial, path: pathlib.Path) -> int:
-    """Film one deterministic episode at every env step (not only at meta steps); returns the number of frames."""
-    import imageio
-
+def record_video(model: FrozenMetaPolicy, args: argparse.Namespace, wrapper: functools.partial, path: pathlib.Path) -> str:
+    """
+    Film one deterministic episode at every env step (not only at meta steps), ``--video-slowdown`` times slower
+    than real time; returns what was written (:func:`sb3_sbd.rendering.save_video`).
+    """
     base = gym.make(args.env, render_mode="rgb_array")
     frames_env = gym.wrappers.RenderCollection(base)
     env = wrapper(frames_env)
     run_episode(env, predictor_policy(model), seed=args.seed + 2000)
     frames = frames_env.render()  # RenderCollection: the list of frames since the reset
     env.close()
-    # one frame per env step at the env's render_fps (sb3-sbd's envs: 1 / their step time, so real time)
-    imageio.mimsave(path, frames, fps=base.metadata.get("render_fps", 30))  # type: ignore[arg-type]
-    return len(frames)
+    # sb3-sbd's envs: render_fps is 1 / their step time
+    return save_video(path, frames, base.metadata.get("render_fps", 30), slowdown=args.video_slowdown)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    message = check_env(args.env)
+    if message:
+        print(message, file=sys.stderr)
+        return 2
     primitives = resolve_primitives(args)
-    message = missing_primitives_message(args, primitives)
+    message = missing_primitives_message(args, primitives) or agents_message(args.env, primitives)
     if message:
         print(message, file=sys.stderr)
         return 2
@@ -190,12 +253,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     log_dir.mkdir(parents=True, exist_ok=True)
     # the yml's default primitives may serve another agent than they were trained for (Bar-Moving's left arm)
     yml_primitives = not args.primitive and args.env in TASKS
-    allow_other = yml_primitives and bool(
-        hierarchical_kwargs(hyperparams(METHOD[args.modular], args.env)).get("allow_other_agents", False)
+    allow_other = args.allow_other_agents or (
+        yml_primitives and bool(hierarchical_kwargs(hyperparams(METHOD[args.modular], args.env)).get("allow_other_agents"))
     )
     wrapper = functools.partial(
         wrap, primitives=primitives, skill_interval=skill_interval, behavior=behavior, allow_other_agents=allow_other
     )
+    try:  # what the primitives refuse (another agent's, a wrong shape), said before training
+        wrapper(gym.make(args.env.split(":")[-1])).close()
+    except ValueError as e:
+        print(str(e).replace("pass allow_other_agents=True", "give --allow-other-agents"), file=sys.stderr)
+        return 2
 
     monitor_kwargs = {"info_keywords": ("is_success",)}
     env = make_vec_env(
@@ -222,19 +290,23 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     charged = {method: primitive_training_steps(path for paths in primitives.values() for path in paths)}
     episodes = len(load_results(str(log_dir)))
-    plot_success_curves(
-        {method: [log_dir]},
-        log_dir / "success_curve.png",
-        primitive_steps=charged,
-        window=max(1, min(100, episodes // 5)),  # a curve, not one mean, when a short run has few episodes
-        evaluations={method: result},
-        title=args.env,
-    )
-    made = [log_dir / "meta_policy.zip", log_dir / "meta_policy.npz", log_dir / "success_curve.png"]
+    made = [log_dir / "meta_policy.zip", log_dir / "meta_policy.npz"]
+    if episodes:
+        plot_success_curves(
+            {method: [log_dir]},
+            log_dir / "success_curve.png",
+            primitive_steps=charged,
+            window=max(1, min(100, episodes // 5)),  # a curve, not one mean, when a short run has few episodes
+            evaluations={method: result},
+            title=args.env,
+        )
+        made.append(log_dir / "success_curve.png")
+    else:
+        print("no training episode finished: no success curve (train for more --timesteps)")
     if args.video:
-        n_frames = record_video(meta, args, wrapper, log_dir / "episode.mp4")
+        written = record_video(meta, args, wrapper, log_dir / "episode.mp4")
         made.append(log_dir / "episode.mp4")
-        print(f"filmed one deterministic episode ({n_frames} frames)")
+        print(f"filmed one deterministic episode ({written})")
     print("made: " + ", ".join(str(path) for path in made) + f" (and the Monitor log of {episodes} training episodes)")
     if args.env in TASKS and not args.primitive:  # the commands below use the default primitives
         config = get_method(METHOD[args.modular]).config

@@ -13,7 +13,7 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
-from collections.abc import Mapping, MutableMapping
+from collections.abc import Mapping, MutableMapping, Sequence
 from typing import Any
 
 #: ``EGL_PLATFORM_DEVICE_EXT``: a display on an EGL device, without a window system (what mujoco.egl opens).
@@ -108,3 +108,33 @@ def check_rendering(env_id: str, env_kwargs: Mapping[str, Any] | None = None) ->
 
 
 __all__ = ["check_rendering", "choose_gl_backend", "chosen_backend", "egl_display_initializes", "has_display"]
+
+
+def save_video(
+    path: str | os.PathLike[str], frames: Sequence[Any], step_hz: float, slowdown: int = 5, hold_seconds: float = 1.0
+) -> str:
+    """
+    Write one frame per env step to an mp4 that a person can follow: played ``slowdown`` times slower than real
+    time (the Jaco envs step at 100 Hz, so real time would show a 40-step episode in 0.4 s), the last frame held for
+    ``hold_seconds``.
+
+    :param path: the mp4
+    :param frames: one RGB frame per env step
+    :param step_hz: env steps per second of simulated time (``metadata["render_fps"]`` of sb3-sbd's envs)
+    :param slowdown: how many times slower than real time
+    :param hold_seconds: how long the last frame stays
+    :return: what was written, with its rate, for the caller to print
+    """
+    import imageio
+
+    if not frames:
+        raise ValueError("No frames to write")
+    if slowdown < 1:
+        raise ValueError(f"slowdown must be a positive integer, got {slowdown}")
+    fps = max(1, round(step_hz / slowdown))
+    held = [frames[-1]] * round(hold_seconds * fps)
+    imageio.mimsave(path, [*frames, *held], fps=fps)  # type: ignore[arg-type]
+    return (
+        f"{len(frames)} frames, one per env step, at {fps} fps: {1 / slowdown:.2g} of real time (the env steps at "
+        f"{step_hz:g} Hz), the last frame held {hold_seconds:g} s"
+    )

@@ -65,11 +65,48 @@ def toy_primitives(tmp_path_factory) -> list[str]:
 def test_help_documents_every_option() -> None:
     out = subprocess.run([sys.executable, str(SCRIPT), "--help"], env=ENV, capture_output=True, text=True, check=True).stdout
     actions = [action for action in compose.build_parser()._actions if action.dest != "help"]
-    assert len(actions) == 13
+    assert len(actions) == 15
     for action in actions:
         assert action.help, action.option_strings
         assert action.option_strings[0] in out
     assert "hyperparams/ppo.yml" in out and "T_low" in out
+    assert "(default: None)" not in out and "(default: [])" not in out, "a default said twice, once as None"
+    assert "(default: 10000)" in out, "argparse's own defaults stay"
+
+
+def test_a_misspelt_primitive_names_the_close_shipped_ones(capsys) -> None:
+    assert compose.main(["--primitive", "right=jaco/pick", "--primitive", "left=jaco/push-left"]) == 2
+    err = capsys.readouterr().err
+    assert "No such primitive: jaco/pick (neither a file nor a shipped name)" in err
+    assert "jaco/pick: did you mean jaco/pick-right, jaco/pick-right-div0?" in err
+    assert "Shipped: ant/down, " in err and "jaco/push-left-div0" in err
+
+
+def test_an_agent_without_a_primitive_is_named_with_what_could_serve_it(capsys) -> None:
+    assert compose.main(["--primitive", "right=jaco/pick-right"]) == 2
+    err = capsys.readouterr().err
+    assert "JacoPickPushPlace-v0's agents are right, left; every one needs at least one --primitive" in err
+    assert "no primitive for agent left (shipped for it: jaco/push-left, jaco/push-left-div0; with " in err
+    assert "--allow-other-agents also jaco/pick-right, jaco/pick-right-div0, jaco/place-towards-arm" in err
+    assert "Traceback" not in err
+
+
+def test_a_right_arm_primitive_on_the_left_arm_needs_allow_other_agents(tmp_path, capsys) -> None:
+    argv = ["--env", "JacoBarMoving-v0", "--primitive", "right=jaco/pick-right", "--primitive", "left=jaco/pick-right"]
+    assert compose.main(argv) == 2
+    assert "trained for agent 'right'; give --allow-other-agents" in capsys.readouterr().err
+    argv += ["--allow-other-agents", "--timesteps", "20", "--n-steps", "20", "--batch-size", "20", "--eval-episodes", "1"]
+    assert compose.main([*argv, "--log-dir", str(tmp_path)]) == 0
+    assert "skills {'right': ['pick-right'], 'left': ['pick-right']}" in capsys.readouterr().out
+
+
+def test_a_wrong_env_id_is_one_line_with_the_close_ids(capsys) -> None:
+    assert compose.main(["--env", "JacoPik-v0"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (
+        "--env: Unknown env id 'JacoPik-v0': did you mean JacoPick-v0, JacoPush-v0, JacoPickPushPlace-v0, "
+        "JacoBarMoving-v0, JacoPlaceCenter-v0?"
+    )
 
 
 def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
@@ -123,7 +160,10 @@ def test_small_run_on_a_toy_task(tmp_path, toy_primitives, capsys, modular) -> N
     assert model.action_space.shape == ((2,) if modular else (2 + 2 * 5,))
     assert (tmp_path / "success_curve.png").read_bytes()[:4] == b"\x89PNG"
     frames = iio.imread(tmp_path / "episode.mp4")
-    assert frames.shape[0] == 21 and frames.shape[-1] == 3  # reset frame + 20 env steps, not 10 meta steps
+    fps = round(gym.make("toy_envs:TwoPointReach-v0").metadata.get("render_fps", 30) / 5)
+    assert f"21 frames, one per env step, at {fps} fps: 0.2 of real time" in out
+    # reset frame + 20 env steps (not 10 meta steps), then the last frame held for a second
+    assert frames.shape[0] == 21 + fps and frames.shape[-1] == 3
     assert np.any(frames != frames[0])
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import pathlib
 from typing import Any
@@ -31,8 +32,38 @@ def read_manifest(path: pathlib.Path | None = None, missing_ok: bool = False) ->
 
 
 def shipped_primitives() -> list[str]:
-    """Names of the shipped primitives."""
+    """
+    Names of the shipped primitives: ``jaco/<skill>-<arm>`` or ``jaco/<skill>`` and ``ant/<direction>``, each with a
+    ``-div0`` twin trained without the diversity bonus (the Modular baseline's). Each is trained for one agent (its
+    manifest's ``agent``). The right-arm ``jaco/pick-right`` and ``jaco/place-towards-arm`` (and twins) serve the left
+    arm too, under the same names: give them to ``HierarchicalSkillEnv(..., allow_other_agents=True)``, as the
+    Bar-Moving entries of ``hyperparams/ppo.yml`` do (``examples/compose.py --allow-other-agents``); their manifest's
+    ``also_evaluated`` holds their success on ``arm="left"``. The Ant primitives serve either ant.
+    """
     return sorted(read_manifest())
+
+
+def served_agents(name: str) -> dict[str, float]:
+    """
+    The agents a shipped primitive was evaluated for and its held-out success on each: its own agent, then every arm
+    of its manifest's ``also_evaluated`` (``{"right": 0.85, "left": 0.85}`` for ``jaco/pick-right``). An agent
+    other than its own needs ``allow_other_agents=True``; a success of 0 means it does not serve that agent.
+    """
+    entry = read_manifest()[name]
+    served = {str(entry.get("agent")): float(entry.get("success_rate", 0.0))}
+    for other in entry.get("also_evaluated") or []:
+        arm = (other.get("env_kwargs") or {}).get("arm")
+        if arm is not None:
+            served.setdefault(str(arm), float(other.get("success_rate", 0.0)))
+    return served
+
+
+def close_primitive_names(name: str, n: int = 4) -> list[str]:
+    """The shipped names closest to ``name`` (a typo's likely meaning), closest first."""
+    names = shipped_primitives()
+    close = difflib.get_close_matches(name, names, n=n, cutoff=0.6)
+    prefixed = [other for other in names if other.startswith(name) and other not in close]
+    return (close + prefixed)[:n]
 
 
 def primitive_path(name: str) -> pathlib.Path:
@@ -43,7 +74,9 @@ def primitive_path(name: str) -> pathlib.Path:
 def _checked(name: str) -> tuple[pathlib.Path, dict[str, Any]]:
     manifest = read_manifest()
     if name not in manifest:
-        raise KeyError(f"No shipped primitive {name!r}; shipped: {sorted(manifest) or 'none'}")
+        close = close_primitive_names(name) if manifest else []
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        raise KeyError(f"No shipped primitive {name!r}; {hint}shipped: {sorted(manifest) or 'none'}")
     entry = manifest[name]
     return checked_file(PRIMITIVES_DIR, entry, name, f"Shipped primitive {name!r}"), entry
 
