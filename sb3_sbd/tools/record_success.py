@@ -50,7 +50,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         env_id, method = args.shipped
         model = load_shipped_meta_policy(env_id, method)
-        wrapper = get_wrapper_class(hyperparams(method, env_id))
+        shipped_wrapper = get_wrapper_class(hyperparams(method, env_id))
+        if shipped_wrapper is None:
+            raise SystemExit(f"The yml entry of {method} on {env_id} has no env_wrapper")
+        wrapper = shipped_wrapper
     else:
         env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
 
