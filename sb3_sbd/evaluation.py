@@ -323,12 +323,11 @@ def plot_success_curves(
     averaged = f"moving average of {window} episodes"
     if fewest is not None:
         averaged = f"moving average of up to {window} episodes; the shortest run has {fewest}"
-    axes.set_ylabel(f"training success rate\n({averaged})")
+    axes.set_ylabel("training success rate")
     axes.set_ylim(-0.02, 1.02)
     axes.grid(alpha=0.3)
     axes.legend(loc="best")
-    if title:
-        axes.set_title(title)
+    axes.set_title(f"{title}\n({averaged})" if title else averaged, fontsize=9)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     return figure

@@ -10,8 +10,9 @@ the runner schedules at the end of training)::
 
 writes the Markdown table, then one row per task and method with its seeds, the spread across seeds and the paper's
 figure, next to the runs (``logs/results.md``, or the file ``--out`` names), and one learning-curve PNG per task
-beside it (``logs/results_<task>.png``: training success rate against env steps, the modular methods shifted right
-by their primitives' training steps, as the paper's Figure 5; ``--no-charge-primitives`` draws them unshifted).
+beside it (``logs/results_<task>.png``: training success rate against env steps, every method from step 0;
+``--charge-primitives`` shifts the modular methods right by their primitives' training steps, as the paper's
+Figure 5 charges them). The method and task pairs without a finished run are listed under the table.
 """
 
 from __future__ import annotations
@@ -161,8 +162,18 @@ def results_table(runs: Runs) -> str:
     return "\n".join(lines)
 
 
+def not_run(runs: Runs) -> list[str]:
+    """The method and task pairs of Table 1 without a finished run, as ``"RL on AntPush-v0"``."""
+    return [
+        f"{spec.label} on {task}"
+        for method, spec in METHODS.items()
+        for task in TASKS
+        if task not in runs.results.get(method, {})
+    ]
+
+
 def plot_curves(
-    runs: Runs, out_dir: pathlib.Path, stem: str, window: int = 100, charge_primitives: bool = True
+    runs: Runs, out_dir: pathlib.Path, stem: str, window: int = 100, charge_primitives: bool = False
 ) -> list[pathlib.Path]:
     """
     One learning-curve PNG per task with runs.
@@ -194,8 +205,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--charge-primitives",
         action=argparse.BooleanOptionalAction,
-        default=True,
-        help="start the modular methods' curves at their primitives' training steps, as the paper's Figure 5",
+        default=False,
+        help="start the modular methods' curves at their primitives' training steps, as the paper's Figure 5 "
+        "(default: every curve starts at 0)",
     )
     args = parser.parse_args(argv)
     try:
@@ -211,18 +223,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = pathlib.Path(args.out) if args.out else pathlib.Path(args.log_folder) / "results.md"
     out.parent.mkdir(parents=True, exist_ok=True)
     pngs = plot_curves(runs, out.parent, out.stem, args.window, args.charge_primitives)
+    missing = not_run(runs)
     text = "\n".join(
         [
             f"# Results: {args.log_folder}",
             "",
             results_table(runs),
             "",
+            *([f"No finished run of: {', '.join(missing)}.", ""] if missing else []),
             *(f"![learning curves]({png.name})" for png in pngs),
             "",
         ]
     )
     out.write_text(text)
     print(text)
+    print(f"wrote {out}" + "".join(f", {png}" for png in pngs), file=sys.stderr)
     return 0
 
 

@@ -147,7 +147,8 @@ def test_success_curve_and_plot(tmp_path) -> None:
     # the modular method's curve starts after its primitives' steps and stops where its shortest seed stops
     assert sbd_line.get_xdata()[0] == 1000 + 3 and sbd_line.get_xdata()[-1] == 1000 + 24
     assert flat_line.get_xdata()[0] == 3 and "1,000 primitive steps" in sbd_line.get_label()
-    assert figure.axes[0].get_ylabel() == "training success rate\n(moving average of 4 episodes)"
+    assert figure.axes[0].get_ylabel() == "training success rate"
+    assert figure.axes[0].get_title() == "moving average of 4 episodes"
     write_monitor_run(tmp_path / "bare", 2, info_keywords=())
     with pytest.raises(ValueError, match="is_success"):
         success_curve(tmp_path / "bare")
@@ -158,7 +159,12 @@ def test_plot_says_when_runs_are_shorter_than_the_window_and_marks_the_evaluatio
     evaluation = SuccessRate(np.array([True, False, False, False]), np.zeros(4), np.full(4, 3))
     figure = plot_success_curves({"M": [tmp_path / "short"]}, tmp_path / "c.png", evaluations={"M": evaluation})
     axes = figure.axes[0]
-    assert axes.get_ylabel() == "training success rate\n(moving average of up to 100 episodes; the shortest run has 8)"
+    assert axes.get_title() == "moving average of up to 100 episodes; the shortest run has 8"
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(figure).get_renderer()
+    label, frame = axes.yaxis.label.get_window_extent(renderer), figure.bbox
+    assert frame.y0 <= label.y0 and label.y1 <= frame.y1 and frame.x0 <= label.x0, "the y label is not cut"
     (point,) = [c for c in axes.containers if "deterministic evaluation, 0.25 (4 episodes)" in c.get_label()]
     assert point.lines[0].get_xdata()[0] == 24 and point.lines[0].get_ydata()[0] == 0.25  # at the curve's end
 

@@ -87,6 +87,9 @@ def test_table_rows(logs: pathlib.Path, tmp_path: pathlib.Path, capsys) -> None:
     for task in ("JacoPickPushPlace-v0", "AntPush-v0"):
         assert (out.parent / f"results_{task}.png").stat().st_size > 0
         assert f"![learning curves](results_{task}.png)" in text
+    assert "No finished run of: RL on JacoBarMoving-v0, RL on AntPush-v0, MARL on JacoPickPushPlace-v0, " in text
+    assert "Modular-SBD on JacoBarMoving-v0, Modular-SBD on AntPush-v0." in text
+    assert "MARL on AntPush-v0" not in text.split("No finished run of:")[1]
     err = capsys.readouterr().err
     assert "JacoPickPushPlace-v0_3: no evaluations.npz" in err and "Pendulum-v1_1: not a run of one of the tasks" in err
 
@@ -110,16 +113,17 @@ def test_modular_runs_are_charged_their_primitives_once(logs: pathlib.Path) -> N
     assert table.charged_steps(logs / "marl" / "sac" / "AntPush-v0_1", "AntPush-v0") == 0
 
 
-@pytest.mark.parametrize("charge", [True, False])
+@pytest.mark.parametrize("charge", [True, False, None])
 def test_curves_charge_primitive_steps_as_an_option(logs: pathlib.Path, tmp_path: pathlib.Path, monkeypatch, charge) -> None:
+    """Charged only when asked (None: no flag): a small run's curve shifted by 1M primitive steps shows nothing."""
     drawn: dict[str, dict[str, int]] = {}
 
     def plot(runs, path, primitive_steps=None, **kwargs):
         drawn[pathlib.Path(path).name] = dict(primitive_steps or {})
 
     monkeypatch.setattr(table, "plot_success_curves", plot)
-    flag = "--charge-primitives" if charge else "--no-charge-primitives"
-    assert table.main([str(logs), "--out", str(tmp_path / "r.md"), "--window", "2", flag]) == 0
+    flag = {True: ["--charge-primitives"], False: ["--no-charge-primitives"], None: []}[charge]
+    assert table.main([str(logs), "--out", str(tmp_path / "r.md"), "--window", "2", *flag]) == 0
     assert drawn["r_JacoPickPushPlace-v0.png"] == {"RL": 0, "Modular-SBD": 800 if charge else 0}
 
 
