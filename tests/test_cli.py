@@ -90,3 +90,35 @@ def test_lazy_public_names_are_the_modules_own():
     assert sb3_sbd.load_shipped_meta_policy is shipped_meta.load_shipped_meta_policy
     with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
         _ = sb3_sbd.no_such_name
+
+
+def test_api_reference_is_what_the_docstrings_give():
+    """docs/api.md is generated from the docstrings of sb3_sbd.__all__; regenerate it when they change."""
+    from sb3_sbd.tools import api_reference
+
+    text = api_reference.build_reference()
+    import sb3_sbd
+
+    for name in sb3_sbd.__all__:
+        if name != "__version__":
+            assert f"## `{name}`" in text, name
+    assert "`diversity_coef`: lambda_2" in text, "the reST fields become a list"
+    assert api_reference.API_PAGE.read_text() == text, "run python -m sb3_sbd.tools.api_reference"
+
+
+def test_api_reference_refuses_an_undocumented_name(monkeypatch):
+    from sb3_sbd.tools import api_reference
+
+    def undocumented(x: int) -> int:
+        return x
+
+    class Documented:
+        """A class."""
+
+        def __init__(self, size: int, other: str) -> None:
+            """:param size: how big"""
+
+    with pytest.raises(api_reference.UndocumentedError, match="has no docstring"):
+        api_reference._section("undocumented", undocumented)
+    with pytest.raises(api_reference.UndocumentedError, match=r"parameter\(s\) other not described"):
+        api_reference._section("Documented", Documented)
