@@ -1,6 +1,6 @@
 """
-RL Zoo in-process and without a display: the wiring of the README's commands (train, enjoy, record_video), the import
-hook's loader, and the patches that keep enjoy from opening a window and make plot_train save its figure.
+RL Zoo in-process and without a display: the import hook's loader, and the patches that keep enjoy from opening a
+window and make plot_train save its figure (test_readme.py runs the README's RL Zoo commands themselves).
 """
 
 import importlib.machinery
@@ -13,8 +13,7 @@ import matplotlib.pyplot as plt
 import pytest
 
 import sb3_sbd_zoo_hook
-from sb3_sbd import zoo, zoo_headless
-from sb3_sbd.zoo import register_algos
+from sb3_sbd import zoo_headless
 
 
 def zoo_cli(monkeypatch, script: str, *argv: str) -> None:
@@ -27,30 +26,6 @@ def zoo_cli(monkeypatch, script: str, *argv: str) -> None:
 
         monkeypatch.setattr(sys, "argv", ["rl_zoo3", script, *argv])
         rl_zoo3.cli.main()
-
-
-def test_train_enjoy_record_in_process(tmp_path, monkeypatch, capsys):
-    """The wiring of the README's RL Zoo commands, headless: train, enjoy without a window, record an mp4."""
-    register_algos()  # what the hook does when rl_zoo3 is imported (test_import_hook_is_installed checks that)
-    zoo.patch_experiment_manager()
-    zoo_headless.render_without_display()
-    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
-    monkeypatch.chdir(tmp_path)
-    hyper = ["learning_starts:150", "gradient_steps:5"]
-    zoo_cli(
-        monkeypatch, "train", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-n", "300", "-f", "logs", "--hyperparams", *hyper
-    )
-    out = capsys.readouterr().out
-    assert "sac_sbd.yml" in out, "the package's hyperparameter file is the default config"
-    run = tmp_path / "logs" / "sac_sbd" / "JacoPick-v0_1"
-    assert (run / "JacoPick-v0.zip").is_file()
-    assert "is_success" in (run / "0.monitor.csv").read_text().splitlines()[1], "rl_zoo3 plot_train -y success reads it"
-    zoo_cli(monkeypatch, "enjoy", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", "-n", "150")
-    captured = capsys.readouterr()
-    assert "Episode Length" in captured.out, "enjoy ran a full episode"
-    assert "no display, so no window" in captured.err
-    zoo_cli(monkeypatch, "record_video", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", "-n", "3")
-    assert list((tmp_path / "logs").rglob("*.mp4"))
 
 
 def test_hook_loader_delegates_what_it_does_not_override(tmp_path):
