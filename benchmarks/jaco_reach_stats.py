@@ -3,7 +3,7 @@ How close JacoPick's gripper comes to the block without learning: zero action an
 
 Prints, per policy, the mean over episodes of the closest grip-centre-to-block distance, the share of episodes
 that came within 4 cm, and the mean distance at the last step, next to the reference's figures measured on a
-port of its model to mujoco 4 (SPEC 5: zero action 0.037 m and 60% over 10 episodes; uniform random 22% and a
+port of its model to mujoco 4 (the reference's figures: zero action 0.037 m and 60% over 10 episodes; uniform random 22% and a
 final distance of 0.18 m over 50 episodes). Episodes run as the env defines them (they may end early).
 Run: ``OMP_NUM_THREADS=1 python benchmarks/jaco_reach_stats.py``.
 """

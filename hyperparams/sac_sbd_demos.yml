@@ -7,7 +7,7 @@
 # actor back towards the demonstrations before every rollout; the learning rate is 10x below the paper's because a
 # cloned grasp breaks under a few hundred actor steps at 3e-4 (measured, docs/results.md).
 #
-# The first implementation's primitives were trained before SACSBD followed the reference's training (issue 12): the
+# The first implementation's primitives were trained before SACSBD followed the reference's training: the
 # settings below keep what they were trained with (raw inputs, the paper's networks, no target clamp, the bonus on
 # s'). Demonstrations and input normalisation have not been measured together.
 #

@@ -1,4 +1,4 @@
-"""The spread of final positions across behavior embeddings (sb3_sbd.diversity), the measure of issue 13's bar."""
+"""The spread of final positions across behavior embeddings (sb3_sbd.diversity)."""
 
 import gymnasium as gym
 import numpy as np

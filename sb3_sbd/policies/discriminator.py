@@ -19,7 +19,7 @@ from torch.distributions import Normal
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.latent_space import agent_latent
 
-# Bounds of the reference implementation (SPEC 2): log-std of q_phi, and each log-density of the bonus.
+# Bounds of the reference implementation: log-std of q_phi, and each log-density of the bonus.
 LOG_STD_MIN, LOG_STD_MAX = -10.0, 2.0
 LOG_PROB_CLAMP = 20.0
 

@@ -54,7 +54,7 @@ class FrozenPrimitive:
     """
     The deterministic actor of a trained SACSBD primitive, evaluated with NumPy: ``act(obs, z)`` returns the
     tanh-squashed mean action, scaled to the action space, without gradients, SB3 preprocessing or torch calls,
-    because composition calls it every env step for every agent. Critics and optimizers are left behind (SPEC 3:
+    because composition calls it every env step for every agent. Critics and optimizers are left behind (a frozen primitive is
     actor weights and normalisation statistics); the discriminator's weights may travel along for analysis
     (:meth:`discriminator_log_prob`). A primitive trained with input normalisation carries its statistics
     (``normalization``) and normalises its inputs as the trained policy did.
