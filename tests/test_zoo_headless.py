@@ -1,6 +1,6 @@
 """
-RL Zoo in-process and without a display: the wiring of the README's commands (train, enjoy, record_video), the import
-hook's loader, and the patches that keep enjoy from opening a window and make plot_train save its figure.
+RL Zoo in-process and without a display: the import hook's loader, and the patches that keep enjoy from opening a
+window and make plot_train save its figure (test_readme.py runs the README's RL Zoo commands themselves).
 """
 
 import importlib.machinery
@@ -13,8 +13,7 @@ import matplotlib.pyplot as plt
 import pytest
 
 import sb3_sbd_zoo_hook
-from sb3_sbd import zoo, zoo_headless
-from sb3_sbd.zoo import register_algos
+from sb3_sbd import zoo_headless
 
 
 def zoo_cli(monkeypatch, script: str, *argv: str) -> None:
@@ -27,30 +26,6 @@ def zoo_cli(monkeypatch, script: str, *argv: str) -> None:
 
         monkeypatch.setattr(sys, "argv", ["rl_zoo3", script, *argv])
         rl_zoo3.cli.main()
-
-
-def test_train_enjoy_record_in_process(tmp_path, monkeypatch, capsys):
-    """The wiring of the README's RL Zoo commands, headless: train, enjoy without a window, record an mp4."""
-    register_algos()  # what the hook does when rl_zoo3 is imported (test_import_hook_is_installed checks that)
-    zoo.patch_experiment_manager()
-    zoo_headless.render_without_display()
-    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
-    monkeypatch.chdir(tmp_path)
-    hyper = ["learning_starts:150", "gradient_steps:5"]
-    zoo_cli(
-        monkeypatch, "train", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-n", "300", "-f", "logs", "--hyperparams", *hyper
-    )
-    out = capsys.readouterr().out
-    assert "sac_sbd.yml" in out, "the package's hyperparameter file is the default config"
-    run = tmp_path / "logs" / "sac_sbd" / "JacoPick-v0_1"
-    assert (run / "JacoPick-v0.zip").is_file()
-    assert "is_success" in (run / "0.monitor.csv").read_text().splitlines()[1], "rl_zoo3 plot_train -y success reads it"
-    zoo_cli(monkeypatch, "enjoy", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", "-n", "150")
-    captured = capsys.readouterr()
-    assert "Episode Length" in captured.out, "enjoy ran a full episode"
-    assert "no display, so no window" in captured.err
-    zoo_cli(monkeypatch, "record_video", "--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", "-n", "3")
-    assert list((tmp_path / "logs").rglob("*.mp4"))
 
 
 def test_hook_loader_delegates_what_it_does_not_override(tmp_path):
@@ -102,3 +77,45 @@ def test_plots_without_display_are_saved(tmp_path, monkeypatch, capsys):
     plt.close("all")
     assert (tmp_path / "training_success_rate.png").read_bytes()[:4] == b"\x89PNG"
     assert "saved the figure to training_success_rate.png" in capsys.readouterr().err
+
+
+def write_monitor(run, episodes: int) -> None:
+    run.mkdir(parents=True)
+    lines = ['#{"t_start": 0.0, "env_id": "JacoPick-v0"}', "r,l,t,is_success"]
+    lines += [f"1.0,100,{i}.0,{i % 2}" for i in range(episodes)]
+    (run / "0.monitor.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_plot_train_refuses_an_empty_figure_and_says_which_window_plots(tmp_path):
+    """30 episodes against plot_train's 100-episode window: it would save a blank figure and exit 0."""
+    argv = ["-a", "sac_sbd", "-e", "JacoPick-v0", "-f", str(tmp_path), "-y", "success"]
+    with pytest.raises(SystemExit, match="no run folder of JacoPick-v0"):
+        zoo_headless.check_plot_train(argv)
+    write_monitor(tmp_path / "sac_sbd" / "JacoPick-v0_1", 30)
+    with pytest.raises(SystemExit) as exit_:
+        zoo_headless.check_plot_train(argv)
+    assert "window of 100 (-w)" in str(exit_.value) and "JacoPick-v0_1: 30" in str(exit_.value)
+    assert "rerun with -w 6 (at most 30)" in str(exit_.value)
+    assert zoo_headless.check_plot_train([*argv, "-w", "6"]).episode_window == 6
+
+
+def test_plot_train_without_display_saves_beside_the_runs(tmp_path, monkeypatch, capsys):
+    """The README's plot_train, in this process, headless: the curve is drawn and saved under <exp-folder>/<algo>."""
+    import importlib
+
+    plot_module = importlib.import_module("rl_zoo3.plots.plot_train")  # rl_zoo3.plots.plot_train is also the function
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(zoo_headless, "has_display", lambda: False)
+    write_monitor(tmp_path / "logs" / "sac_sbd" / "JacoPick-v0_1", 30)
+    monkeypatch.setattr(plot_module, "plt", plot_module.plt)
+    monkeypatch.setattr(plot_module, "plot_train", plot_module.plot_train)
+    zoo_headless.save_plots_without_display(plot_module)
+    monkeypatch.setattr(
+        sys, "argv", ["plot_train", "-a", "sac_sbd", "-e", "JacoPick-v0", "-f", "logs", "-y", "success", "-w", "6"]
+    )
+    plot_module.plot_train()
+    lines = plot_module.plt.gcf().axes[0].get_lines()
+    plt.close("all")
+    assert len(lines) == 1 and len(lines[0].get_xdata()) == 25, "one run's moving average of 6 over 30 episodes"
+    assert (tmp_path / "logs" / "sac_sbd" / "training_success_rate.png").read_bytes()[:4] == b"\x89PNG"
+    assert "saved the figure to logs/sac_sbd/training_success_rate.png" in capsys.readouterr().err
