@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 import json
 import pathlib
-import zipfile
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -25,7 +24,9 @@ import numpy as np
 from gymnasium import spaces
 from torch import nn
 
+from sb3_sbd.checks import MAX_LATENT_DIM, check_array, check_count, check_real
 from sb3_sbd.latent_space import HybridBox
+from sb3_sbd.save_util import read_npz
 
 if TYPE_CHECKING:
     from stable_baselines3 import PPO
@@ -33,6 +34,8 @@ if TYPE_CHECKING:
 
 _FORMAT = "sb3-sbd-meta-policy-1"
 _ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
+#: The most layers a frozen meta policy may have (the package's have 3), and the most skills of one agent
+MAX_LAYERS, MAX_SKILLS = 64, 10_000
 
 
 class FrozenMetaPolicy:
@@ -62,31 +65,40 @@ class FrozenMetaPolicy:
         epsilon: float = 1e-8,
         metadata: dict[str, Any] | None = None,
     ) -> None:
+        where = "Meta policy: "
         if activation not in _ACTIVATIONS:
-            raise ValueError(f"Unsupported activation {activation!r}; supported: {', '.join(_ACTIVATIONS)}")
+            raise ValueError(f"{where}unsupported activation {activation!r}; supported: {', '.join(_ACTIVATIONS)}")
         if not isinstance(action_space, (HybridBox, spaces.MultiDiscrete)):
-            raise ValueError(f"A meta policy acts on a HybridBox or a MultiDiscrete, got {action_space}")
-        self.weights = [(np.asarray(w, dtype=np.float32), np.asarray(b, dtype=np.float32)) for w, b in weights]
+            raise ValueError(f"{where}a meta policy acts on a HybridBox or a MultiDiscrete, got {action_space}")
+        if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+            raise ValueError(f"{where}the observation space must be a flat Box, got {observation_space}")
         self.obs_dim = int(observation_space.shape[0])
+        if not isinstance(weights, (list, tuple)) or not 1 <= len(weights) <= MAX_LAYERS:
+            raise ValueError(f"{where}the actor must have 1 to {MAX_LAYERS} layers, got {len(weights)}")
         n_out = _n_outputs(action_space)
-        sizes = [self.obs_dim] + [len(b) for _, b in self.weights]
-        for i, (w, b) in enumerate(self.weights):
-            if w.shape != (len(b), sizes[i]):
-                raise ValueError(f"Layer {i}: weight of shape {w.shape}, expected {(len(b), sizes[i])}")
-        if sizes[-1] != n_out:
-            raise ValueError(f"The action net has {sizes[-1]} outputs, the action space {action_space} needs {n_out}")
+        self.weights = []
+        inputs = self.obs_dim
+        for i, (w, b) in enumerate(weights):
+            w = check_array(w, f"the weight of layer {i} (w{i})", where, ndim=2)
+            b = check_array(b, f"the bias of layer {i} (b{i})", where, shape=(w.shape[0],))
+            if w.shape[1] != inputs:
+                raise ValueError(f"{where}layer {i}: weight of shape {w.shape}, expected {(len(b), inputs)}")
+            self.weights.append((w.astype(np.float32), b.astype(np.float32)))
+            inputs = w.shape[0]
+        if inputs != n_out:
+            raise ValueError(f"{where}the action net has {inputs} outputs, the action space {action_space} needs {n_out}")
         if (obs_mean is None) != (obs_var is None):
-            raise ValueError("Give both obs_mean and obs_var, or neither")
-        for stat in (obs_mean, obs_var):
-            if stat is not None and np.shape(stat) != (self.obs_dim,):
-                raise ValueError(f"Normalisation statistics of shape {np.shape(stat)} for an observation of {self.obs_dim}")
+            raise ValueError(f"{where}give both obs_mean and obs_var, or neither")
+        shape = (self.obs_dim,)
+        self.obs_mean = None if obs_mean is None else check_array(obs_mean, "obs_mean", where, shape=shape)
+        self.obs_var = None if obs_var is None else check_array(obs_var, "obs_var", where, shape=shape, non_negative=True)
+        self.clip_obs = check_real(clip_obs, "clip_obs", where, minimum=0.0, strict=True)
+        self.epsilon = check_real(epsilon, "epsilon", where, minimum=0.0)
+        if self.obs_var is not None and (self.obs_var + self.epsilon <= 0).any():
+            raise ValueError(f"{where}obs_var + epsilon must be > 0 (it divides the observation), got obs_var 0 and epsilon 0")
         self.activation = activation
         self.observation_space = observation_space
         self.action_space = action_space
-        self.obs_mean = None if obs_mean is None else np.asarray(obs_mean, dtype=np.float64)
-        self.obs_var = None if obs_var is None else np.asarray(obs_var, dtype=np.float64)
-        self.clip_obs = float(clip_obs)
-        self.epsilon = float(epsilon)
         self.metadata = dict(metadata or {})
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
@@ -112,8 +124,10 @@ class FrozenMetaPolicy:
             raise ValueError("A frozen meta policy acts deterministically: evaluate it with deterministic=True")
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
-        if obs.shape[-1] != self.obs_dim:
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
             raise ValueError(f"The meta policy observes {self.obs_dim} entries, got shape {obs.shape}")
+        if not np.isfinite(obs).all():
+            raise ValueError(f"The meta observation holds NaN or infinite values: {obs}")
         x = self.normalize(obs.reshape(-1, self.obs_dim)).astype(np.float32)
         act = _ACTIVATIONS[self.activation]
         for w, b in self.weights[:-1]:
@@ -152,27 +166,64 @@ class FrozenMetaPolicy:
 
     @classmethod
     def load(cls, path: str | pathlib.Path) -> FrozenMetaPolicy:
-        """Read a file of :meth:`save`; nothing in it is unpickled (``allow_pickle=False``)."""
+        """
+        Read a file of :meth:`save`; nothing in it is unpickled. Every array is checked (shape, finiteness, the
+        variance's sign) and every header field, with a message that names the file and the field.
+        """
+        where = f"{path}: "
+        arrays = read_npz(path, "sb3-sbd meta policy file")
         try:
-            with np.load(path, allow_pickle=False) as archive:
-                header = json.loads(str(archive["header"]))
-                if header.get("format") != _FORMAT:
-                    raise ValueError(f"not an sb3-sbd meta policy file (format {header.get('format')!r})")
-                weights = [(archive[f"w{i}"], archive[f"b{i}"]) for i in range(header["n_layers"])]
-                obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=archive["obs_low"].dtype)
-                norm = header["normalization"]
-                mean, var = (archive["obs_mean"], archive["obs_var"]) if norm else (None, None)
-                described = header["action_space"]
-                if described["type"] == "HybridBox":
-                    action_space: HybridBox | spaces.MultiDiscrete = HybridBox(
-                        described["skill_counts"], described["latent_dim"], described["latent_bound"]
-                    )
-                else:
-                    action_space = spaces.MultiDiscrete(described["nvec"])
-                return cls(weights, header["activation"], obs_space, action_space, mean, var, **(norm or {}),
-                           metadata=header["metadata"])  # fmt: skip
-        except (OSError, EOFError, zipfile.BadZipFile, KeyError, TypeError, ValueError, json.JSONDecodeError) as e:
-            raise ValueError(f"{path} is not a readable sb3-sbd meta policy file: {e}") from None
+            header = json.loads(str(arrays["header"]))
+        except KeyError:
+            raise ValueError(f"{path} is not an sb3-sbd meta policy file: it has no header entry") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(f"{path} is not a readable sb3-sbd meta policy file: its header is not JSON ({e})") from None
+        if not isinstance(header, dict) or header.get("format") != _FORMAT:
+            found = header.get("format") if isinstance(header, dict) else None
+            raise ValueError(f"{path} is not an sb3-sbd meta policy file (format {found!r})")
+        n_layers = check_count(header.get("n_layers"), "its header's n_layers", where, maximum=MAX_LAYERS)
+        norm = header.get("normalization")
+        if norm is not None and (not isinstance(norm, dict) or not set(norm) <= {"clip_obs", "epsilon"}):
+            raise ValueError(f"{where}its header's normalization must hold clip_obs and epsilon, got {norm!r}")
+        needed = [f"{kind}{i}" for i in range(n_layers) for kind in ("w", "b")] + ["obs_low", "obs_high"]
+        needed += ["obs_mean", "obs_var"] if norm is not None else []
+        missing = [name for name in needed if name not in arrays]
+        if missing:
+            raise ValueError(f"{where}it lacks the entries {missing} (its header names {n_layers} layers)")
+        for key in ("activation", "action_space", "metadata"):
+            if key not in header:
+                raise ValueError(f"{where}its header has no {key!r}")
+        if not isinstance(header["metadata"], dict):
+            raise ValueError(f"{where}its header's metadata must be a JSON object, got {header['metadata']!r}")
+        for bound in ("obs_low", "obs_high"):
+            check_array(arrays[bound], bound, where, ndim=1, finite=False)
+        obs_space = spaces.Box(arrays["obs_low"], arrays["obs_high"], dtype=arrays["obs_low"].dtype)  # type: ignore[arg-type]
+        action_space = _action_space(header["action_space"], where)
+        mean, var = (arrays["obs_mean"], arrays["obs_var"]) if norm is not None else (None, None)
+        weights = [(arrays[f"w{i}"], arrays[f"b{i}"]) for i in range(n_layers)]
+        try:
+            return cls(weights, header["activation"], obs_space, action_space, mean, var, **(norm or {}),
+                       metadata=header["metadata"])  # fmt: skip
+        except (ValueError, TypeError) as e:
+            message = str(e).removeprefix("Meta policy: ")
+            raise ValueError(message if message.startswith(str(path)) else f"{where}{message}") from None
+
+
+def _action_space(described: Any, where: str) -> HybridBox | spaces.MultiDiscrete:
+    """The action space of a meta policy file's header, its counts and bounds checked."""
+    if not isinstance(described, dict) or described.get("type") not in ("HybridBox", "MultiDiscrete"):
+        raise ValueError(f"{where}its header's action_space must be a HybridBox or a MultiDiscrete, got {described!r}")
+    key = "skill_counts" if described["type"] == "HybridBox" else "nvec"
+    counts = described.get(key)
+    if not isinstance(counts, list) or not counts or len(counts) > MAX_LAYERS:
+        raise ValueError(f"{where}its action_space's {key} must be a non-empty list of skill counts, got {counts!r}")
+    for count in counts:
+        check_count(count, f"each of its action_space's {key}", where, maximum=MAX_SKILLS)
+    if described["type"] == "MultiDiscrete":
+        return spaces.MultiDiscrete(counts)
+    latent_dim = check_count(described.get("latent_dim"), "its action_space's latent_dim", where, maximum=MAX_LATENT_DIM)
+    bound = check_real(described.get("latent_bound"), "its action_space's latent_bound", where, minimum=0.0, strict=True)
+    return HybridBox(counts, latent_dim, bound)
 
 
 def _n_outputs(space: HybridBox | spaces.MultiDiscrete) -> int:

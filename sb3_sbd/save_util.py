@@ -13,14 +13,23 @@ import io
 import json
 import pathlib
 import zipfile
+import zlib
 from typing import Any
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 
+from sb3_sbd.checks import MAX_ARRAY_ENTRIES
+
 #: Entries a SACSBD zip must contain.
 REQUIRED_ENTRIES = ("data", "policy.pth")
+_ZIP_MAGIC = b"PK\x03\x04"
+
+
+class CorruptFileError(ValueError):
+    """A file that was damaged after it was written: truncated, or an entry that fails its CRC-32 checksum."""
+
 
 _BOX_TYPES = ("<class 'gymnasium.spaces.box.Box'>", "<class 'gym.spaces.box.Box'>")
 
@@ -34,6 +43,110 @@ def _zip_path(path: str | pathlib.Path) -> pathlib.Path:
     return path
 
 
+def open_zip(path: pathlib.Path) -> zipfile.ZipFile:
+    """
+    Open a zip that sb3-sbd, SB3 or NumPy wrote (they start their first entry at the file's first byte), refusing a
+    truncated one: a zip cut short has lost its directory, and the last directory left in it is that of a
+    ``.pth`` stored inside (torch writes those as zips too), whose entries would be read in its place.
+
+    :raises CorruptFileError: for a truncated file
+    :raises ValueError: for a file that is not a zip
+    """
+    with open(path, "rb") as f:
+        start = f.read(4)
+    if start != _ZIP_MAGIC:
+        what = "an empty file" if not start else "not a zip archive (it does not start as one)"
+        raise ValueError(f"{path} is {what}")
+    try:
+        archive = zipfile.ZipFile(path)
+    except (zipfile.BadZipFile, EOFError) as e:
+        raise CorruptFileError(f"{path} is a truncated zip: it starts as one but its directory is missing ({e})") from None
+    infos = archive.infolist()
+    if infos and min(info.header_offset for info in infos) != 0:
+        archive.close()
+        raise CorruptFileError(
+            f"{path} is a truncated zip: its own directory is missing, and the one found belongs to an archive stored "
+            f"inside it ({infos[0].filename!r} ...)"
+        )
+    return archive
+
+
+def check_zip_integrity(path: str | pathlib.Path) -> None:
+    """
+    Read every entry of a zip and check it against its CRC-32 checksum (a flipped byte anywhere fails).
+
+    :raises CorruptFileError: for a truncated zip or an entry that fails its checksum
+    :raises ValueError: for a file that is not a zip
+    """
+    path = _zip_path(path)
+    with open_zip(path) as archive:
+        for info in archive.infolist():
+            try:
+                with archive.open(info) as entry:
+                    while entry.read(1 << 20):
+                        pass
+            except zipfile.BadZipFile as e:  # "Bad CRC-32 for file ..."
+                raise CorruptFileError(f"{path} is corrupt: its entry {info.filename!r} fails its checksum ({e})") from None
+            except (EOFError, OSError, zlib.error) as e:
+                raise CorruptFileError(f"{path} is corrupt: its entry {info.filename!r} cannot be read ({e})") from None
+
+
+def read_npz(path: str | pathlib.Path, kind: str, max_entries: int | None = MAX_ARRAY_ENTRIES) -> dict[str, np.ndarray]:
+    """
+    The arrays of an ``.npz`` (``np.savez``), read without pickles and with clear messages: each array's header is
+    read first, so that an object array (a pickle) or one larger than ``max_entries`` is refused before its data is
+    read into memory.
+
+    :param path: the file
+    :param kind: what the file should be, for the messages (``"sb3-sbd primitive file"``)
+    :param max_entries: the most entries one array may hold (None: no bound, for replay buffers)
+    :raises FileNotFoundError: when there is no such file
+    :raises CorruptFileError: for a truncated file or an entry that fails its checksum
+    :raises ValueError: for a file that is not an ``.npz`` of plain arrays
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"No {kind} at {path}")
+    try:
+        archive = open_zip(path)
+    except CorruptFileError:
+        raise
+    except ValueError as e:
+        raise ValueError(f"{path} is not a readable {kind}: {str(e).removeprefix(f'{path} is ')} (an .npz is a zip)") from None
+    arrays: dict[str, np.ndarray] = {}
+    with archive:
+        for info in archive.infolist():
+            name = info.filename.removesuffix(".npy")
+            try:
+                with archive.open(info) as entry:
+                    version = np.lib.format.read_magic(entry)
+                    if version == (1, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_1_0(entry)
+                    else:
+                        shape, _, dtype = np.lib.format.read_array_header_2_0(entry)
+                    if dtype.hasobject:
+                        raise ValueError(f"its entry {name!r} holds pickled objects, which are never loaded")
+                    size = int(np.prod(shape, dtype=np.float64))
+                    if max_entries is not None and size > max_entries:
+                        raise ValueError(
+                            f"its entry {name!r} has shape {shape} ({size} entries), more than the {max_entries} accepted"
+                        )
+                with archive.open(info) as entry:
+                    arrays[name] = np.lib.format.read_array(entry, allow_pickle=False)
+            except zipfile.BadZipFile as e:
+                raise CorruptFileError(f"{path} is corrupt: its entry {name!r} fails its checksum ({e})") from None
+            except (EOFError, OSError, zlib.error) as e:
+                raise CorruptFileError(f"{path} is corrupt: its entry {name!r} cannot be read ({e})") from None
+            except ValueError as e:
+                try:  # a damaged header: the checksum says so
+                    archive.read(info)
+                except zipfile.BadZipFile as crc:
+                    raise CorruptFileError(f"{path} is corrupt: its entry {name!r} fails its checksum ({crc})") from None
+                message = str(e) if str(e).startswith("its entry") else f"its entry {name!r} is not a NumPy array ({e})"
+                raise ValueError(f"{path} is not a readable {kind}: {message}") from None
+    return arrays
+
+
 def read_zip_json(path: str | pathlib.Path, required: tuple[str, ...] = ("data",)) -> dict[str, Any]:
     """
     The JSON ``data`` entry of a saved SB3 model, as written (pickled entries still serialized, never unpickled).
@@ -45,13 +158,15 @@ def read_zip_json(path: str | pathlib.Path, required: tuple[str, ...] = ("data",
     """
     path = _zip_path(path)
     try:
-        with zipfile.ZipFile(path) as archive:
+        with open_zip(path) as archive:
             names = set(archive.namelist())
             missing = [entry for entry in required if entry not in names]
             if missing:
                 raise ValueError(f"{path} is not a Stable-Baselines3 model zip: it lacks {missing}")
             raw = archive.read("data")
-    except (zipfile.BadZipFile, EOFError, OSError) as e:
+    except zipfile.BadZipFile as e:
+        raise CorruptFileError(f"{path} is corrupt: its 'data' entry fails its checksum ({e})") from None
+    except (EOFError, OSError) as e:
         raise ValueError(f"{path} is not a valid zip file (corrupt or not a saved model): {e}") from e
     try:
         data = json.loads(raw.decode())
@@ -140,11 +255,13 @@ def read_zip_weights(path: str | pathlib.Path, entry: str = "policy.pth") -> dic
     """
     path = _zip_path(path)
     try:
-        with zipfile.ZipFile(path) as archive:
+        with open_zip(path) as archive:
             raw = archive.read(entry)
     except KeyError as e:
         raise ValueError(f"{path} has no {entry} entry") from e
-    except (zipfile.BadZipFile, EOFError, OSError) as e:
+    except zipfile.BadZipFile as e:
+        raise CorruptFileError(f"{path} is corrupt: its {entry} entry fails its checksum ({e})") from None
+    except (EOFError, OSError) as e:
         raise ValueError(f"{path} is not a valid zip file (corrupt or not a saved model): {e}") from e
     try:
         state_dict = th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)

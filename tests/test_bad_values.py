@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import pathlib
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -11,7 +14,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv
+from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy
+from sb3_sbd.latent_space import HybridBox
 from sb3_sbd.methods import load_meta_run
+from sb3_sbd.primitives.frozen import InputNormalization
 from sb3_sbd.primitives.ship import ship
 from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
 from sb3_sbd.zoo import read_run
@@ -107,3 +113,136 @@ def test_interrupted_run_is_refused_by_ship_and_the_methods(tmp_path):
             refuse()
     entry = ship(run, "toy/x", 1, 0, tmp_path / "out", checkpoint="PointReach-v0.zip")  # named: shipped as it is
     assert entry["steps"] == 30 and entry["agent"] is None
+
+
+def normalized_primitive() -> FrozenPrimitive:
+    """A primitive of TwoPointReach's agents with input normalisation (6 inputs: obs 4 + z 2)."""
+    return FrozenPrimitive(
+        [(np.full((3, 6), 0.1), np.zeros(3)), (np.full((2, 3), 0.1), np.zeros(2))],
+        spaces.Box(-2, 2, (4,), dtype=np.float32),
+        spaces.Box(-1, 1, (2,), dtype=np.float32),
+        latent_dim=2,
+        normalization=InputNormalization(np.zeros(6), np.ones(6)),
+    )
+
+
+def rewritten_npz(tmp_path, arrays: dict | None = None, header: dict | None = None, drop: str | None = None):
+    """The file of :func:`normalized_primitive`, some of its arrays or header fields replaced."""
+    path = tmp_path / "p.npz"
+    normalized_primitive().save(path)
+    with np.load(path) as archive:
+        content = dict(archive)
+    content.update(arrays or {})
+    content["header"] = np.array(json.dumps({**json.loads(str(content["header"])), **(header or {})}))
+    content.pop(drop, None)
+    np.savez(path, **content)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("arrays", "header", "message"),
+    [
+        ({"norm_mean": np.array([np.nan, 0, 0, 0, 0, 0])}, None, r"norm_mean \(the normalisation's mean\) holds NaN"),
+        ({"norm_std": np.zeros(6)}, None, r"norm_std \(the normalisation's standard deviation\) must be > 0"),
+        ({"norm_std": np.full(6, -1.0)}, None, "norm_std .* must be > 0, but holds -1"),
+        ({"norm_std": np.full(6, np.inf)}, None, "norm_std .* holds infinite values"),
+        ({"norm_std": np.ones(1)}, None, r"norm_std .* has shape \(1,\), expected \(6,\)"),
+        ({"norm_mean": np.zeros(1), "norm_std": np.ones(1)}, None, r"statistics of shape \(1,\) for an input of 6"),
+        (None, {"normalization": {"obs_clip": float("nan"), "normalized_clip": 5.0}}, "obs_clip must be a number > 0"),
+        (None, {"normalization": {"obs_clip": 200.0, "normalized_clip": -1}}, "normalized_clip must be a number > 0"),
+        ({"b0": np.zeros(1)}, None, r"the bias of layer 0 of its actor has shape \(1,\), expected \(3,\)"),
+        ({"w1": np.zeros((2, 4))}, None, "layer 1 of its actor takes 4 inputs, but layer 0 gives 3"),
+        (None, {"n_layers": 0}, "its header's n_layers must be a positive integer"),
+        (None, {"n_layers": 3}, r"it lacks the entries \['w2', 'b2'\]"),
+        (None, {"latent_dim": 10**12}, "latent_dim must be a positive integer and at most 1024"),
+    ],
+)
+def test_primitive_file_values_are_checked(tmp_path, arrays, header, message):
+    path = rewritten_npz(tmp_path, arrays, header)
+    with pytest.raises(ValueError, match=message) as error:
+        FrozenPrimitive.load(path)
+    assert str(error.value).startswith(f"{path}: ")
+
+
+def test_primitive_file_without_a_bias_names_it(tmp_path):
+    with pytest.raises(ValueError, match=r"p\.npz: it lacks the entries \['b1'\]"):
+        FrozenPrimitive.load(rewritten_npz(tmp_path, drop="b1"))
+    assert FrozenPrimitive.load(rewritten_npz(tmp_path)).act(np.zeros(4), np.zeros(2)).shape == (2,)
+
+
+def test_primitive_zip_without_a_bias_names_it(tmp_path):
+    model = SACSBD("MlpPolicy", PointReach(), latent_dim=2, policy_kwargs=dict(net_arch=[8]))
+    state = model.policy.state_dict()
+    del state["actor.mu.bias"]
+    with pytest.raises(ValueError, match=r"the policy state dict lacks \['actor\.mu\.bias'\]"):
+        FrozenPrimitive.from_state_dict(state, model.observation_space, model.action_space, 2)
+
+
+def test_act_refuses_observations_and_z_of_the_wrong_size():
+    p = primitive()
+    for obs, z in ((np.zeros(4), np.zeros(3)), (np.zeros(3), np.zeros(2)), (np.zeros(4), np.zeros((2, 2)))):
+        with pytest.raises(ValueError, match=r"act\(\) got obs of shape .* expected \(4,\) and \(2,\)"):
+            p.act(obs, z)
+    assert p.act(np.zeros((3, 4)), np.zeros((3, 2))).shape == (3, 2)
+
+
+def meta_file(tmp_path, **replace) -> pathlib.Path:
+    """A small meta policy of two agents (skills 2 and 1, z of 2), with normalisation, its arrays replaced."""
+    weights = [(np.full((4, 8), 0.1, dtype=np.float32), np.zeros(4, dtype=np.float32))]
+    weights.append((np.full((7, 4), 0.1, dtype=np.float32), np.zeros(7, dtype=np.float32)))
+    meta = FrozenMetaPolicy(weights, "ReLU", spaces.Box(-np.inf, np.inf, (8,)), HybridBox([2, 1], 2), np.zeros(8), np.ones(8))
+    path = tmp_path / "meta.npz"
+    meta.save(path)
+    with np.load(path) as archive:
+        content = {**dict(archive), **replace}
+    np.savez(path, **content)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("replace", "message"),
+    [
+        ({"w0": np.full((4, 8), np.nan, dtype=np.float32)}, r"the weight of layer 0 \(w0\) holds NaN"),
+        ({"b1": np.array([0, 0, 0, 0, 0, 0, np.inf], dtype=np.float32)}, r"the bias of layer 1 \(b1\) holds infinite"),
+        ({"b1": np.zeros(1, dtype=np.float32)}, r"the bias of layer 1 \(b1\) has shape \(1,\), expected \(7,\)"),
+        ({"obs_mean": np.full(8, np.nan)}, "obs_mean holds NaN"),
+        ({"obs_var": np.full(8, -1.0)}, "obs_var must be >= 0"),
+        ({"obs_var": np.ones(1)}, r"obs_var has shape \(1,\), expected \(8,\)"),
+    ],
+)
+def test_meta_policy_file_values_are_checked(tmp_path, replace, message):
+    path = meta_file(tmp_path, **replace)
+    with pytest.raises(ValueError, match=message) as error:
+        load_meta_policy(path)
+    assert str(error.value).startswith(f"{path}: ")
+
+
+@pytest.mark.parametrize(
+    ("normalization", "action_space", "message"),
+    [
+        ({"clip_obs": float("nan"), "epsilon": 1e-8}, None, "clip_obs must be a finite number > 0"),
+        ({"clip_obs": 10.0, "epsilon": -1.0}, None, "epsilon must be a finite number >= 0"),
+        (None, {"type": "HybridBox", "skill_counts": [2, 1], "latent_dim": 2, "latent_bound": 0}, "latent_bound must be"),
+        (None, {"type": "HybridBox", "skill_counts": [2, 0], "latent_dim": 2, "latent_bound": 3}, "skill_counts must be"),
+        (None, {"type": "MultiDiscrete", "nvec": [1e20]}, "nvec must be a positive integer"),
+    ],
+)
+def test_meta_policy_header_values_are_checked(tmp_path, normalization, action_space, message):
+    path = meta_file(tmp_path)
+    with np.load(path) as archive:
+        content = dict(archive)
+    header = json.loads(str(content["header"]))
+    header["normalization"] = normalization or header["normalization"]
+    header["action_space"] = action_space or header["action_space"]
+    content["header"] = np.array(json.dumps(header))
+    np.savez(path, **content)
+    with pytest.raises(ValueError, match=message) as error:
+        load_meta_policy(path)
+    assert str(error.value).startswith(f"{path}: ")
+
+
+def test_meta_policy_refuses_nan_observations(tmp_path):
+    meta = load_meta_policy(meta_file(tmp_path))
+    assert meta.predict(np.zeros(8))[0].shape == (6,)
+    with pytest.raises(ValueError, match="meta observation holds NaN or infinite values"):
+        meta.predict(np.full(8, np.nan))

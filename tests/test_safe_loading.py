@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import io
 import json
 import pathlib
 import pickle
@@ -17,9 +18,11 @@ from toy_envs import TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive
 from sb3_sbd.evaluation import primitive_training_steps
+from sb3_sbd.frozen_meta import load_meta_policy
 from sb3_sbd.primitives import shipped
 from sb3_sbd.primitives.ship import ship
 from sb3_sbd.safe_yaml import PythonTag, load_yaml, read_python_value
+from sb3_sbd.save_util import CorruptFileError, check_zip_integrity
 from sb3_sbd.table import charged_steps
 from sb3_sbd.zoo import read_run
 
@@ -206,11 +209,51 @@ def test_manifest_problems_are_errors(tmp_path, monkeypatch):
 
 def test_corrupt_files_get_the_packages_errors(tmp_path, model_zip):
     (tmp_path / "bad.zip").write_bytes(b"PK\x03\x04 truncated")
-    with pytest.raises(ValueError, match="not a valid zip file"):
+    with pytest.raises(CorruptFileError, match="is a truncated zip"):
         FrozenPrimitive.load(tmp_path / "bad.zip")
+    raw = model_zip.read_bytes()
     truncated = tmp_path / "truncated.zip"
-    truncated.write_bytes(model_zip.read_bytes()[: model_zip.stat().st_size // 2])
-    with pytest.raises(ValueError, match=r"not a valid zip file|not a Stable-Baselines3 model zip"):
-        FrozenPrimitive.load(truncated)
+    for fraction in (0.5, 0.99):  # half: the last directory left is that of policy.pth, itself a zip
+        truncated.write_bytes(raw[: int(len(raw) * fraction)])
+        with pytest.raises(CorruptFileError, match="is a truncated zip") as error:
+            FrozenPrimitive.load(truncated)
+        assert "lacks" not in str(error.value)
+    flipped = bytearray(raw)
+    with zipfile.ZipFile(model_zip) as archive:
+        policy = archive.getinfo("policy.pth")
+    flipped[policy.header_offset + 30 + len("policy.pth") + policy.file_size // 2] ^= 0x01
+    (tmp_path / "flipped.zip").write_bytes(bytes(flipped))
+    with pytest.raises(CorruptFileError, match=r"its policy\.pth entry fails its checksum"):
+        FrozenPrimitive.load(tmp_path / "flipped.zip")
+    with pytest.raises(CorruptFileError, match=r"its entry 'policy\.pth' fails its checksum"):
+        check_zip_integrity(tmp_path / "flipped.zip")
+    check_zip_integrity(model_zip)
     with pytest.raises(FileNotFoundError):
         FrozenPrimitive.load(tmp_path / "missing.zip")
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"", "an empty file"),
+        (bytes(range(256)) * 4, "not a zip archive"),
+        (b"\x93NUMPY junk", "not a zip archive"),
+    ],
+)
+def test_npz_that_is_not_a_zip_is_named_as_such(tmp_path, content, message):
+    path = tmp_path / "p.npz"
+    path.write_bytes(content)
+    for load in (FrozenPrimitive.load, load_meta_policy):
+        with pytest.raises(ValueError, match=message) as error:
+            load(path)
+        assert "pickle" not in str(error.value) and str(path) in str(error.value)
+
+
+def test_npz_arrays_are_bounded_before_they_are_read(tmp_path):
+    path = tmp_path / "huge.npz"
+    with zipfile.ZipFile(path, "w") as archive:  # the header of a (2**16, 2**16) float32 array, without its data
+        header = io.BytesIO()
+        np.lib.format.write_array_header_1_0(header, {"descr": "<f4", "fortran_order": False, "shape": (2**16, 2**16)})
+        archive.writestr("w0.npy", header.getvalue())
+    with pytest.raises(ValueError, match=r"its entry 'w0' has shape \(65536, 65536\) \(4294967296 entries\), more than"):
+        FrozenPrimitive.load(path)

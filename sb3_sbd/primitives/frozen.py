@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import pathlib
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -14,10 +13,11 @@ import torch as th
 from gymnasium import spaces
 from torch import nn
 
+from sb3_sbd.checks import MAX_LATENT_DIM, check_array, check_count, check_real, is_integer
 from sb3_sbd.latent_space import append_latent
 from sb3_sbd.policies.discriminator import gaussian_log_prob, gaussian_parameters
 from sb3_sbd.policies.normalizer import NORMALIZED_CLIP, OBS_CLIP
-from sb3_sbd.save_util import box_from_fields, read_sacsbd_metadata, read_zip_weights, readable_data
+from sb3_sbd.save_util import box_from_fields, read_npz, read_sacsbd_metadata, read_zip_weights, readable_data
 
 if TYPE_CHECKING:
     from sb3_sbd.sac_sbd import SACSBD
@@ -25,6 +25,8 @@ if TYPE_CHECKING:
 _ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
 _FORMAT = "sb3-sbd-primitive-2"  # 2: input normalisation; 1 (read too): none
 _READABLE_FORMATS = ("sb3-sbd-primitive-1", _FORMAT)
+#: The most layers a frozen network may have (the package's have 3)
+MAX_LAYERS = 64
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,16 @@ class InputNormalization:
     std: np.ndarray
     obs_clip: float = OBS_CLIP
     normalized_clip: float = NORMALIZED_CLIP
+
+    def __post_init__(self) -> None:
+        """Refuse statistics that would give NaN or wrong actions: NaN or infinite, a std <= 0, a clip <= 0."""
+        mean = check_array(self.mean, "norm_mean (the normalisation's mean)", ndim=1)
+        std = check_array(self.std, "norm_std (the normalisation's standard deviation)", shape=mean.shape, positive=True)
+        for name in ("obs_clip", "normalized_clip"):  # inf: no clip
+            object.__setattr__(self, name, check_real(getattr(self, name), f"the normalisation's {name}", minimum=0.0,
+                                                      strict=True, allow_inf=True))  # fmt: skip
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "std", std)
 
     def __call__(self, x: np.ndarray, features: slice = slice(None)) -> np.ndarray:
         """Normalise ``x``, whose last axis holds the ``features`` of the statistics."""
@@ -80,37 +92,56 @@ class FrozenPrimitive:
         discriminator: list[tuple[np.ndarray, np.ndarray]] | None = None,
         normalization: InputNormalization | None = None,
     ) -> None:
-        if activation not in _ACTIVATIONS:
-            raise ValueError(f"Unsupported activation {activation!r}: frozen primitives support {sorted(_ACTIVATIONS)}")
-        self.weights = _as_float64(weights)
-        self.discriminator = _as_float64(discriminator) if discriminator else None
         source = f"{metadata['source']}: " if metadata and metadata.get("source") else "Primitive: "
-        _check_finite(self.weights, "actor", source)
-        _check_finite(self.discriminator or [], "discriminator", source)
+        if activation not in _ACTIVATIONS:
+            supported = sorted(_ACTIVATIONS)
+            raise ValueError(f"{source}unsupported activation {activation!r}: frozen primitives support {supported}")
+        for name, space in (("observation", observation_space), ("action", action_space)):
+            if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+                raise ValueError(f"{source}its {name} space must be a flat Box, got {space}")
         if not (np.isfinite(action_space.low).all() and np.isfinite(action_space.high).all()):
             raise ValueError(
                 f"{source}its action space bounds must be finite (the actor's tanh output is scaled to "
                 f"them), got {action_space}"
             )
-        if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or latent_dim < 1:
-            raise ValueError(f"{source}latent_dim must be a positive integer, got {latent_dim!r}")
+        check_count(latent_dim, "latent_dim", source, maximum=MAX_LATENT_DIM)
+        obs_dim, act_dim = observation_space.shape[0], action_space.shape[0]
+        self.weights = _checked_layers(weights, "actor", source)
+        self.discriminator = _checked_layers(discriminator, "discriminator", source) if discriminator else None
+        in_dim = self.weights[0][0].shape[1]
+        if in_dim != obs_dim + latent_dim or self.weights[-1][0].shape[0] != act_dim:
+            raise ValueError(
+                f"{source}actor weights map {in_dim} -> {self.weights[-1][0].shape[0]}, but the spaces ask for "
+                f"obs {obs_dim} + z {latent_dim} -> action {act_dim}"
+            )
+        indices = (metadata or {}).get("discriminator_obs_indices")
+        if indices is not None and (
+            not isinstance(indices, (list, tuple))
+            or not indices
+            or not all(is_integer(i) and 0 <= i < obs_dim for i in indices)
+            or len(set(indices)) != len(indices)
+        ):
+            raise ValueError(f"{source}discriminator_obs_indices must be distinct indices in [0, {obs_dim}), got {indices!r}")
+        if self.discriminator is not None:
+            expected_in = len(indices) if indices is not None else obs_dim
+            disc_in, disc_out = self.discriminator[0][0].shape[1], self.discriminator[-1][0].shape[0]
+            if (disc_in, disc_out) != (expected_in, 2 * latent_dim):
+                raise ValueError(
+                    f"{source}discriminator weights map {disc_in} -> {disc_out}, but it reads {expected_in} features "
+                    f"and gives the mean and log-std of z ({2 * latent_dim})"
+                )
+        if normalization is not None and np.shape(normalization.mean) != (in_dim,):
+            raise ValueError(
+                f"{source}normalisation statistics of shape {np.shape(normalization.mean)} for an input of {in_dim}"
+            )
         self.observation_space = observation_space
         self.action_space = action_space
         self.latent_dim = int(latent_dim)
         self.activation = activation
         self._act_fn = _ACTIVATIONS[activation]
         self.metadata = dict(metadata or {})
-        in_dim = self.weights[0][0].shape[1]
-        obs_dim, act_dim = observation_space.shape[0], action_space.shape[0]
-        if in_dim != obs_dim + self.latent_dim or self.weights[-1][0].shape[0] != act_dim:
-            raise ValueError(
-                f"Actor weights map {in_dim} -> {self.weights[-1][0].shape[0]}, but the spaces ask for "
-                f"obs {obs_dim} + z {self.latent_dim} -> action {act_dim}"
-            )
         self._low = action_space.low.astype(np.float64)
         self._half_range = 0.5 * (action_space.high - action_space.low).astype(np.float64)
-        if normalization is not None and np.shape(normalization.mean) != (in_dim,):
-            raise ValueError(f"Normalisation statistics of shape {np.shape(normalization.mean)} for an input of {in_dim}")
         self.normalization = normalization
 
     @property
@@ -129,12 +160,19 @@ class FrozenPrimitive:
         :param z: shape (latent_dim,) or (n, latent_dim)
         :return: action(s) in the action space's bounds, shape (action_dim,) or (n, action_dim)
         """
-        x = append_latent(obs, z, np.float64)
-        if x.shape[-1] != self.obs_dim + self.latent_dim:
+        obs_shape, z_shape = np.shape(obs), np.shape(z)
+        if (
+            obs_shape[-1:] != (self.obs_dim,)
+            or z_shape[-1:] != (self.latent_dim,)
+            or len(obs_shape) != len(z_shape)
+            or len(obs_shape) not in (1, 2)
+            or obs_shape[:-1] != z_shape[:-1]
+        ):
             raise ValueError(
-                f"act() got obs of shape {np.shape(obs)} and z of shape {np.shape(z)}; expected "
-                f"({self.obs_dim},) and ({self.latent_dim},)"
+                f"act() got obs of shape {obs_shape} and z of shape {z_shape}; expected ({self.obs_dim},) and "
+                f"({self.latent_dim},), or (n, {self.obs_dim}) and (n, {self.latent_dim})"
             )
+        x = append_latent(obs, z, np.float64)
         if self.normalization is not None:
             x = self.normalization(x)
         for w, b in self.weights[:-1]:
@@ -188,7 +226,10 @@ class FrozenPrimitive:
         )
         normalization = None
         if "obs_normalizer.mean" in state_dict:
-            bounds = {k: float(v) for k, v in (normalizer_kwargs or {}).items() if k in ("obs_clip", "normalized_clip")}
+            if "obs_normalizer.std" not in state_dict:
+                raise ValueError("the policy state dict has obs_normalizer.mean but no obs_normalizer.std")
+            kwargs = normalizer_kwargs if isinstance(normalizer_kwargs, dict) else {}
+            bounds = {k: v for k, v in kwargs.items() if k in ("obs_clip", "normalized_clip")}
             normalization = InputNormalization(
                 state_dict["obs_normalizer.mean"].cpu().numpy().astype(np.float64),
                 state_dict["obs_normalizer.std"].cpu().numpy().astype(np.float64),
@@ -230,20 +271,20 @@ class FrozenPrimitive:
         if _is_true(data.get("use_sde")) or _is_true(policy_kwargs.get("use_sde")):
             raise ValueError(f"{path}: frozen primitives do not support gSDE actors (use_sde=True)")
         latent_dim = data["latent_dim"]
-        if not isinstance(latent_dim, int) or isinstance(latent_dim, bool) or latent_dim < 1:
-            raise ValueError(f"{path}: its latent_dim is {latent_dim!r}, not a positive integer")
+        check_count(latent_dim, "its latent_dim", f"{path}: ", maximum=MAX_LATENT_DIM)
         info = {"diversity_coef": data["diversity_coef"], "num_timesteps": data.get("num_timesteps"), "source": str(path)}
         if policy_kwargs.get("discriminator_obs_indices") is not None:
-            info["discriminator_obs_indices"] = list(policy_kwargs["discriminator_obs_indices"])
-        return cls.from_state_dict(
-            read_zip_weights(path),
-            box_from_fields(data.get("observation_space"), "observation_space", path),
-            box_from_fields(data.get("action_space"), "action_space", path),
-            latent_dim,
-            _activation_from_field(policy_kwargs.get("activation_fn", "ReLU"), path),
-            info,
-            policy_kwargs.get("normalizer_kwargs"),
-        )
+            info["discriminator_obs_indices"] = policy_kwargs["discriminator_obs_indices"]
+        state_dict = read_zip_weights(path)
+        observation_space = box_from_fields(data.get("observation_space"), "observation_space", path)
+        action_space = box_from_fields(data.get("action_space"), "action_space", path)
+        activation = _activation_from_field(policy_kwargs.get("activation_fn", "ReLU"), path)
+        try:
+            bounds = policy_kwargs.get("normalizer_kwargs")
+            return cls.from_state_dict(state_dict, observation_space, action_space, latent_dim, activation, info, bounds)
+        except ValueError as e:
+            message = str(e)
+            raise ValueError(message if message.startswith(str(path)) else f"{path}: {message}") from None
 
     def save(self, path: str | pathlib.Path) -> None:
         """Write the actor weights, normalisation statistics, spaces and metadata to a small ``.npz`` (no pickles)."""
@@ -273,60 +314,101 @@ class FrozenPrimitive:
 
     @classmethod
     def _load_npz(cls, path: pathlib.Path) -> FrozenPrimitive:
+        where = f"{path}: "
+        arrays = read_npz(path, "sb3-sbd primitive file")
         try:
-            with np.load(path, allow_pickle=False) as archive:
-                header = json.loads(str(archive["header"]))
-                if header.get("format") not in _READABLE_FORMATS:
-                    raise ValueError(f"{path} is not an sb3-sbd primitive file (format {header.get('format')!r})")
-                weights = [(archive[f"w{i}"], archive[f"b{i}"]) for i in range(header["n_layers"])]
-                disc = [(archive[f"dw{i}"], archive[f"db{i}"]) for i in range(header.get("n_discriminator_layers", 0))]
-                # the spaces as the model had them (the Jaco envs observe float64): a float32 cast would warn
-                obs_space = spaces.Box(archive["obs_low"], archive["obs_high"], dtype=archive["obs_low"].dtype)
-                act_space = spaces.Box(archive["act_low"], archive["act_high"], dtype=archive["act_low"].dtype)
-                latent_dim, activation, metadata = header["latent_dim"], header["activation"], header["metadata"]
-                bounds = header.get("normalization")
-                normalization = (
-                    None
-                    if bounds is None
-                    else InputNormalization(
-                        archive["norm_mean"].astype(np.float64), archive["norm_std"].astype(np.float64), **bounds
-                    )
-                )
-        except (OSError, EOFError, zipfile.BadZipFile, KeyError, TypeError, AttributeError, ValueError) as e:
-            raise ValueError(f"{path} is not a readable sb3-sbd primitive file: {_npz_problem(e)}") from None
+            header = json.loads(str(arrays["header"]))
+        except KeyError:
+            raise ValueError(f"{path} is not an sb3-sbd primitive file: it has no header entry") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(f"{path} is not a readable sb3-sbd primitive file: its header is not JSON ({e})") from None
+        if not isinstance(header, dict) or header.get("format") not in _READABLE_FORMATS:
+            found = header.get("format") if isinstance(header, dict) else None
+            raise ValueError(f"{path} is not an sb3-sbd primitive file (format {found!r})")
+        n_layers = check_count(header.get("n_layers"), "its header's n_layers", where, maximum=MAX_LAYERS)
+        n_disc = check_count(
+            header.get("n_discriminator_layers", 0), "its header's n_discriminator_layers", where, 0, MAX_LAYERS
+        )
+        bounds = header.get("normalization")
+        if bounds is not None and (not isinstance(bounds, dict) or not set(bounds) <= {"obs_clip", "normalized_clip"}):
+            raise ValueError(f"{where}its header's normalization must hold obs_clip and normalized_clip, got {bounds!r}")
+        needed = [f"{kind}{i}" for i in range(n_layers) for kind in ("w", "b")]
+        needed += [f"{kind}{i}" for i in range(n_disc) for kind in ("dw", "db")]
+        needed += ["obs_low", "obs_high", "act_low", "act_high"] + (["norm_mean", "norm_std"] if bounds is not None else [])
+        missing = [name for name in needed if name not in arrays]
+        if missing:
+            raise ValueError(f"{where}it lacks the entries {missing} (its header names {n_layers} actor layers)")
+        for key in ("latent_dim", "activation", "metadata"):
+            if key not in header:
+                raise ValueError(f"{where}its header has no {key!r}")
+        if not isinstance(header["metadata"], dict):
+            raise ValueError(f"{where}its header's metadata must be a JSON object, got {header['metadata']!r}")
         try:
-            return cls(weights, obs_space, act_space, latent_dim, activation, metadata, disc or None, normalization)
-        except ValueError as e:
-            raise ValueError(f"{path}: {str(e).removeprefix('Primitive: ')}") from None
+            # the spaces as the model had them (the Jaco envs observe float64): a float32 cast would warn
+            for bound in ("obs_low", "obs_high", "act_low", "act_high"):
+                check_array(arrays[bound], bound, where, ndim=1, finite=False)
+            spaces_ = [
+                spaces.Box(arrays[f"{kind}_low"], arrays[f"{kind}_high"], dtype=arrays[f"{kind}_low"].dtype)  # type: ignore[arg-type]
+                for kind in ("obs", "act")
+            ]
+            normalization = None if bounds is None else InputNormalization(arrays["norm_mean"], arrays["norm_std"], **bounds)
+            return cls(
+                [(arrays[f"w{i}"], arrays[f"b{i}"]) for i in range(n_layers)],
+                spaces_[0],
+                spaces_[1],
+                header["latent_dim"],
+                header["activation"],
+                header["metadata"],
+                [(arrays[f"dw{i}"], arrays[f"db{i}"]) for i in range(n_disc)] or None,
+                normalization,
+            )
+        except (ValueError, TypeError) as e:
+            message = str(e).removeprefix("Primitive: ")
+            raise ValueError(message if message.startswith(str(path)) else f"{where}{message}") from None
 
     def __repr__(self) -> str:
         sizes = [w.shape[0] for w, _ in self.weights[:-1]]
         return f"FrozenPrimitive(obs={self.obs_dim}, z={self.latent_dim}, action={self.action_dim}, hidden={sizes})"
 
 
-def _check_finite(layers: list[tuple[np.ndarray, np.ndarray]], network: str, source: str) -> None:
-    for i, (w, b) in enumerate(layers):
+def _checked_layers(layers: Any, network: str, source: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """
+    ``(W, b)`` of each layer as float64, checked: at least one layer, at most :data:`MAX_LAYERS`, ``W`` of shape
+    (out, in) with each layer's input the previous one's output, ``b`` of shape (out,) (not a broadcast), every
+    entry finite.
+    """
+    if not isinstance(layers, (list, tuple)) or not 1 <= len(layers) <= MAX_LAYERS:
+        count = len(layers) if isinstance(layers, (list, tuple)) else type(layers).__name__
+        raise ValueError(f"{source}its {network} must have 1 to {MAX_LAYERS} layers, got {count}")
+    checked: list[tuple[np.ndarray, np.ndarray]] = []
+    for i, layer in enumerate(layers):
+        if not isinstance(layer, (list, tuple)) or len(layer) != 2:
+            raise ValueError(f"{source}layer {i} of its {network} is not a (weight, bias) pair")
+        try:
+            w = check_array(layer[0], f"the weight of layer {i} of its {network}", ndim=2, finite=False, allow_nan=True)
+            b = check_array(
+                layer[1], f"the bias of layer {i} of its {network}", shape=(w.shape[0],), finite=False, allow_nan=True
+            )
+        except ValueError as e:
+            raise ValueError(f"{source}{e}") from None
+        if checked and w.shape[1] != checked[-1][0].shape[0]:
+            raise ValueError(
+                f"{source}layer {i} of its {network} takes {w.shape[1]} inputs, but layer {i - 1} gives "
+                f"{checked[-1][0].shape[0]}"
+            )
         if not (np.isfinite(w).all() and np.isfinite(b).all()):
             raise ValueError(f"{source}layer {i} of its {network} holds NaN or infinite weights")
-
-
-def _npz_problem(error: Exception) -> str:
-    """What was wrong with an ``.npz``, without NumPy's advice to load pickles (this loader never does)."""
-    if "pickle" in str(error):
-        return "it holds pickled objects, which are never loaded"
-    if isinstance(error, KeyError):
-        return f"it lacks the entry {error}"
-    return str(error) or type(error).__name__
-
-
-def _as_float64(layers: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
-    return [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in layers]
+        checked.append((w, b))
+    return checked
 
 
 def _mlp_layers(state_dict: dict[str, th.Tensor], body: str, head: str) -> list[tuple[np.ndarray, np.ndarray]]:
     """(W, b) of the linear layers of an ``nn.Sequential`` ``body`` (in order), then of the ``head`` layer."""
     indices = sorted({int(key.split(".")[-2]) for key in state_dict if key.startswith(f"{body}.") and key.endswith(".weight")})
     names = [f"{body}.{i}" for i in indices] + [head]
+    missing = [f"{n}.{kind}" for n in names for kind in ("weight", "bias") if f"{n}.{kind}" not in state_dict]
+    if missing:
+        raise ValueError(f"the policy state dict lacks {missing}")
     return [(state_dict[f"{n}.weight"].cpu().numpy(), state_dict[f"{n}.bias"].cpu().numpy()) for n in names]
 
 
