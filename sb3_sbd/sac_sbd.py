@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 import pathlib
+import warnings
 from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
@@ -25,6 +27,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch.nn import functional as F
 
 from sb3_sbd.buffers import LatentReplayBuffer
+from sb3_sbd.checks import MAX_LATENT_DIM, is_integer, is_real
 from sb3_sbd.latent_space import append_latent, check_conditionable, latent_observation_space, latent_state, split_latent
 from sb3_sbd.policies.discriminator import Discriminator
 from sb3_sbd.policies.normalizer import EpisodeSums
@@ -36,6 +39,13 @@ from sb3_sbd.wrappers.latent import LatentVecEnv
 SelfSACSBD = TypeVar("SelfSACSBD", bound="SACSBD")
 BonusMode = Literal["collection", "relabel"]
 BonusOn = Literal["state", "next_state"]
+OnDivergence = Literal["raise", "warn"]
+#: the share of a batch's critic targets at the clamp above which ``SACSBD`` warns (once) that the clamp pins them
+PINNED_TARGET_SHARE = 0.5
+
+
+class TrainingDivergedError(FloatingPointError):
+    """A training loss of SACSBD became NaN or infinite (``on_divergence="raise"``)."""
 
 
 def check_sbd_arguments(
@@ -47,6 +57,7 @@ def check_sbd_arguments(
     discriminator_loss_weight: Any,
     clamp_target_q: Any,
     n_steps: Any = 1,
+    on_divergence: Any = "raise",
 ) -> None:
     """
     Refuse SACSBD arguments it cannot train with, with a message that names the argument. The constructor calls it,
@@ -54,29 +65,83 @@ def check_sbd_arguments(
 
     :raises ValueError: for the first argument out of its range
     """
-    if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or latent_dim < 1:
-        raise ValueError(f"latent_dim must be a positive integer, got {latent_dim!r}")
+    if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or not 1 <= latent_dim <= MAX_LATENT_DIM:
+        raise ValueError(
+            f"latent_dim must be a positive integer and at most {MAX_LATENT_DIM} (the paper's is 5), got {latent_dim!r}"
+        )
     if bonus_mode not in ("collection", "relabel"):
         raise ValueError(f"bonus_mode must be 'collection' or 'relabel', got {bonus_mode!r}")
     if bonus_on not in ("state", "next_state"):
         raise ValueError(f"bonus_on must be 'state' (s_t, the reference) or 'next_state' (s'), got {bonus_on!r}")
-    if not _is_real(diversity_coef) or not np.isfinite(diversity_coef) or diversity_coef < 0:
+    if not is_real(diversity_coef) or not np.isfinite(diversity_coef) or diversity_coef < 0:
         raise ValueError(f"diversity_coef must be a finite number >= 0, got {diversity_coef!r}")
-    if not _is_real(discriminator_gradient_steps) or not 0 < discriminator_gradient_steps <= 1:
+    if not is_real(discriminator_gradient_steps) or not 0 < discriminator_gradient_steps <= 1:
         raise ValueError(
             "discriminator_gradient_steps must be in (0, 1]: the discriminator trains inside the actor's update, at "
             f"most once per SAC gradient step, got {discriminator_gradient_steps!r}"
         )
-    if not _is_real(discriminator_loss_weight) or not np.isfinite(discriminator_loss_weight) or discriminator_loss_weight <= 0:
+    if not is_real(discriminator_loss_weight) or not np.isfinite(discriminator_loss_weight) or discriminator_loss_weight <= 0:
         raise ValueError(f"discriminator_loss_weight must be a finite number > 0, got {discriminator_loss_weight!r}")
     if not isinstance(clamp_target_q, (bool, np.bool_)):
         raise ValueError(f"clamp_target_q must be True or False, got {clamp_target_q!r}")
     if n_steps != 1:
         raise ValueError("SACSBD does not support n-step returns (n_steps must be 1)")
+    if on_divergence not in ("raise", "warn"):
+        raise ValueError(f"on_divergence must be 'raise' or 'warn', got {on_divergence!r}")
 
 
-def _is_real(value: Any) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+def check_sac_arguments(
+    gamma: Any, buffer_size: Any, batch_size: Any, ent_coef: Any, policy_kwargs: Any, clamp_target_q: bool = True
+) -> None:
+    """
+    Refuse the arguments of SB3's SAC that SB3 accepts and then trains on wrongly or fails on late: a discount
+    outside [0, 1] (or 1 with the target clamp ``+-1 / (1 - gamma)``), an empty or negative replay buffer (SB3 makes
+    it one row), an empty batch, a negative entropy coefficient, layers of no units in ``net_arch`` or
+    ``discriminator_arch``. Called with :func:`check_sbd_arguments`.
+
+    :raises ValueError: for the first argument out of its range, naming it
+    """
+    if not is_real(gamma) or not 0 <= gamma <= 1:
+        raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+    if clamp_target_q and gamma == 1:
+        raise ValueError("gamma must be < 1 with clamp_target_q=True: the critics' targets are clamped to +-1 / (1 - gamma)")
+    for name, value in (("buffer_size", buffer_size), ("batch_size", batch_size)):
+        if not is_integer(value) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    if isinstance(ent_coef, str):
+        if not ent_coef.startswith("auto"):
+            raise ValueError(f"ent_coef must be a number >= 0, 'auto' or 'auto_<initial value>', got {ent_coef!r}")
+        if "_" in ent_coef:
+            try:
+                initial = float(ent_coef.split("_", 1)[1])
+            except ValueError:
+                raise ValueError(f"ent_coef {ent_coef!r}: 'auto_<initial value>' needs a number after auto_") from None
+            if not initial > 0:
+                raise ValueError("The initial value of ent_coef must be greater than 0")  # SB3's message
+    elif not is_real(ent_coef) or not math.isfinite(ent_coef) or ent_coef < 0:
+        raise ValueError(f"ent_coef must be a finite number >= 0, 'auto' or 'auto_<initial value>', got {ent_coef!r}")
+    kwargs = policy_kwargs or {}
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"policy_kwargs must be a dict, got {policy_kwargs!r}")
+    net_arch = kwargs.get("net_arch")
+    if net_arch is not None:
+        arches = net_arch.items() if isinstance(net_arch, dict) else [("", net_arch)]
+        if isinstance(net_arch, dict) and not set(net_arch) <= {"pi", "qf"}:
+            raise ValueError(f"net_arch as a dict holds 'pi' (actor) and 'qf' (critics) layer sizes, got {net_arch!r}")
+        for key, layers in arches:
+            if not _layer_sizes(layers):
+                where = f"net_arch[{key!r}]" if key else "net_arch"
+                raise ValueError(f"{where} must be a list of positive layer sizes, got {layers!r}")
+    discriminator_arch = kwargs.get("discriminator_arch")
+    if discriminator_arch is not None and (not _layer_sizes(discriminator_arch) or not discriminator_arch):
+        raise ValueError(
+            "discriminator_arch must be a non-empty list of positive layer sizes (the paper's: [64, 64]), got "
+            f"{discriminator_arch!r}"
+        )
+
+
+def _layer_sizes(layers: Any) -> bool:
+    return isinstance(layers, (list, tuple)) and all(is_integer(n) and n >= 1 for n in layers)
 
 
 class SACSBD(SAC):
@@ -131,6 +196,9 @@ class SACSBD(SAC):
         load with False, the semantics they were trained with.
     :param learning_starts: steps before the first update; before it SB3 acts uniformly at random (default 0: the
         policy acts from the first step and trains after the first rollout, as the reference)
+    :param on_divergence: what a training loss that turns NaN or infinite does: ``"raise"`` (default) stops the
+        training with :class:`TrainingDivergedError`, naming the loss and the step; ``"warn"`` warns once and trains
+        on. Separately, a clamp that pins most of a batch's critic targets (``clamp_target_q``) warns once.
     :param kwargs: every other argument of SB3's ``SAC`` (learning_rate, buffer_size, batch_size, train_freq, ...)
     """
 
@@ -156,6 +224,7 @@ class SACSBD(SAC):
         learning_starts: int = 0,
         batch_size: int = 256,
         policy_kwargs: dict[str, Any] | None = None,
+        on_divergence: OnDivergence = "raise",
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
@@ -168,6 +237,10 @@ class SACSBD(SAC):
             discriminator_loss_weight,
             clamp_target_q,
             kwargs.get("n_steps", 1),
+            on_divergence,
+        )
+        check_sac_arguments(
+            kwargs.get("gamma", 0.99), buffer_size, batch_size, kwargs.get("ent_coef", "auto"), policy_kwargs, clamp_target_q
         )
         if hasattr(env, "observation_space"):
             check_conditionable(env.observation_space)  # before SB3 suggests a policy SACSBD does not have
@@ -179,6 +252,9 @@ class SACSBD(SAC):
         self.discriminator_loss_weight = float(discriminator_loss_weight)
         self.clamp_target_q = bool(clamp_target_q)
         self.timeout_as_terminal = timeout_as_terminal
+        self.on_divergence = on_divergence
+        self._warned: set[str] = set()  # the warnings of _check_losses given (each once)
+        self._unclamped_target_q: th.Tensor | None = None  # the last batch's critic targets before the clamp
         # Fraction of a discriminator update owed (discriminator_gradient_steps < 1), carried across train() calls.
         self._discriminator_credit = 0.0
         self._episode_sums: EpisodeSums | None = None
@@ -214,6 +290,10 @@ class SACSBD(SAC):
             self.discriminator_loss_weight,
             self.clamp_target_q,
             getattr(self, "n_steps", 1),
+            self.on_divergence,
+        )
+        check_sac_arguments(
+            self.gamma, self.buffer_size, self.batch_size, self.ent_coef, self.policy_kwargs, self.clamp_target_q
         )
         check_conditionable(self.observation_space)
         self.latent_observation_space = latent_observation_space(self.observation_space, self.latent_dim)
@@ -445,6 +525,7 @@ class SACSBD(SAC):
 
         self._n_updates += gradient_steps
         ent_coef, actor_loss, critic_loss, ent_coef_loss = th.stack(losses).mean(dim=0).tolist()
+        self._check_losses(ent_coef=ent_coef, actor_loss=actor_loss, critic_loss=critic_loss, ent_coef_loss=ent_coef_loss)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/ent_coef", ent_coef)
         self.logger.record("train/actor_loss", actor_loss)
@@ -461,11 +542,47 @@ class SACSBD(SAC):
             bonus = log_q - self.discriminator.clamped_prior_log_prob(th.cat(latents))
             self.logger.record("train/diversity_bonus", self.diversity_coef * bonus.mean().item())
 
+    def _check_losses(self, **losses: float) -> None:
+        """
+        After each ``train`` call, on the means it logs: a loss that is NaN or infinite stops the training
+        (``on_divergence="raise"``) or warns once (``"warn"``); a target clamp that pinned most of the last batch's
+        critic targets warns once (the rewards' scale is then lost to the critics).
+
+        :raises TrainingDivergedError: for a NaN or infinite loss with ``on_divergence="raise"``
+        """
+        bad = {name: value for name, value in losses.items() if not math.isfinite(value)}
+        if bad:
+            names = ", ".join(f"train/{name} = {value}" for name, value in bad.items())
+            message = (
+                f"SACSBD training diverged at step {self.num_timesteps} (gradient step {self._n_updates}): {names}. Look "
+                "for rewards of a huge scale, or turn clamp_target_q on or the learning rate down; on_divergence='warn' "
+                "trains on"
+            )
+            if self.on_divergence == "raise":
+                raise TrainingDivergedError(message)
+            if "diverged" not in self._warned:
+                self._warned.add("diverged")
+                warnings.warn(message, RuntimeWarning, stacklevel=3)
+        targets = self._unclamped_target_q
+        if self.clamp_target_q and targets is not None and "pinned" not in self._warned:
+            bound = 1.0 / (1.0 - self.gamma)
+            share = float((targets.abs() >= bound).float().mean())
+            if share > PINNED_TARGET_SHARE:
+                self._warned.add("pinned")
+                warnings.warn(
+                    f"SACSBD at step {self.num_timesteps}: {share:.0%} of the critics' targets of the last batch lie at "
+                    f"the clamp +-{bound:g} (+-1 / (1 - gamma)), so the critics no longer see the rewards' scale. Scale "
+                    "the rewards to the clamp (|r| well below 1 per step), or set clamp_target_q=False",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+
     def _target_q(self, replay_data: ReplayBufferSamples, next_q_values: th.Tensor) -> th.Tensor:
         """The critics' target from the soft next-state value, clamped to +-1/(1 - gamma) with ``clamp_target_q``."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
         target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
         if self.clamp_target_q:
+            self._unclamped_target_q = target_q_values  # a reference, read once per train() call (_check_losses)
             bound = 1.0 / (1.0 - self.gamma)
             target_q_values = target_q_values.clamp(-bound, bound)
         return target_q_values
@@ -673,10 +790,30 @@ class SACSBD(SAC):
                 )
             if "timeout_as_terminal" not in data:  # saved before the option: trained bootstrapping through time limits
                 kwargs.setdefault("timeout_as_terminal", False)
+            if "latent_dim" in kwargs and kwargs["latent_dim"] != data["latent_dim"]:
+                raise ValueError(
+                    f"{path} holds a model of latent_dim {data['latent_dim']}; load(latent_dim={kwargs['latent_dim']!r}) "
+                    "would change the size of its networks' inputs. Leave latent_dim out (it comes from the file)"
+                )
         return super().load(path, env=env, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "discriminator", "latent_observation_space", "_episode_sums"]
+        return [
+            *super()._excluded_save_params(),
+            "discriminator",
+            "latent_observation_space",
+            "_episode_sums",
+            "_warned",
+            "_unclamped_target_q",
+        ]
 
 
-__all__ = ["SACSBD", "BonusMode", "BonusOn", "check_sbd_arguments"]
+__all__ = [
+    "SACSBD",
+    "BonusMode",
+    "BonusOn",
+    "OnDivergence",
+    "TrainingDivergedError",
+    "check_sac_arguments",
+    "check_sbd_arguments",
+]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -19,6 +20,7 @@ from sb3_sbd.latent_space import HybridBox
 from sb3_sbd.methods import load_meta_run
 from sb3_sbd.primitives.frozen import InputNormalization
 from sb3_sbd.primitives.ship import ship
+from sb3_sbd.sac_sbd import TrainingDivergedError
 from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
 from sb3_sbd.zoo import read_run
 
@@ -246,3 +248,112 @@ def test_meta_policy_refuses_nan_observations(tmp_path):
     assert meta.predict(np.zeros(8))[0].shape == (6,)
     with pytest.raises(ValueError, match="meta observation holds NaN or infinite values"):
         meta.predict(np.full(8, np.nan))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"policy_kwargs": {"net_arch": [0]}}, r"net_arch must be a list of positive layer sizes, got \[0\]"),
+        ({"policy_kwargs": {"net_arch": {"pi": [64], "qf": [-1]}}}, r"net_arch\['qf'\] must be a list of positive"),
+        ({"policy_kwargs": {"net_arch": {"pi": [64], "vf": [64]}}}, "net_arch as a dict holds 'pi'"),
+        ({"policy_kwargs": {"discriminator_arch": []}}, "discriminator_arch must be a non-empty list of positive"),
+        ({"policy_kwargs": {"normalize_observations": "no"}}, "normalize_observations must be True or False"),
+        ({"gamma": 1.5}, r"gamma must be a number in \[0, 1\], got 1.5"),
+        ({"gamma": 1.0}, r"gamma must be < 1 with clamp_target_q=True"),
+        ({"buffer_size": 0}, "buffer_size must be a positive integer, got 0"),
+        ({"buffer_size": -5}, "buffer_size must be a positive integer, got -5"),
+        ({"batch_size": 0}, "batch_size must be a positive integer, got 0"),
+        ({"buffer_size": 1e6}, "buffer_size must be a positive integer, got 1000000.0"),
+        ({"ent_coef": -0.5}, "ent_coef must be a finite number >= 0"),
+        ({"ent_coef": "auto_-1"}, "The initial value of ent_coef must be greater than 0"),
+        ({"latent_dim": 10**12}, "latent_dim must be a positive integer and at most 1024"),
+        ({"on_divergence": "ignore"}, "on_divergence must be 'raise' or 'warn'"),
+    ],
+)
+def test_sac_hyperparameters_sb3_accepts_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SACSBD("MlpPolicy", PointReach(), **kwargs)
+
+
+def test_good_sac_hyperparameters_still_build():
+    model = SACSBD("MlpPolicy", PointReach(), gamma=1.0, clamp_target_q=False, buffer_size=1000, ent_coef="auto_0.1",
+                   policy_kwargs={"net_arch": {"pi": [8], "qf": [8]}, "discriminator_arch": [8]})  # fmt: skip
+    assert model.replay_buffer.buffer_size == 1000 and model.gamma == 1.0
+
+
+def test_load_refuses_another_latent_dim(tmp_path):
+    path = tmp_path / "m.zip"
+    SACSBD("MlpPolicy", PointReach(), latent_dim=2, policy_kwargs={"net_arch": [8]}).save(path)
+    with pytest.raises(ValueError, match=r"holds a model of latent_dim 2; load\(latent_dim=3\) would change"):
+        SACSBD.load(path, latent_dim=3)
+    assert SACSBD.load(path, latent_dim=2).latent_dim == 2
+    with pytest.raises(ValueError, match=r"gamma must be a number in \[0, 1\]"):
+        SACSBD.load(path, env=PointReach(), gamma=2.0)
+
+
+def diverging_model(**kwargs) -> SACSBD:
+    """A reward of 1e30 at the third step of each episode, without the target clamp: the critic's loss overflows."""
+    return SACSBD("MlpPolicy", Poisoned("reward", 1e30), latent_dim=2, batch_size=16, clamp_target_q=False,
+                  policy_kwargs={"net_arch": [8]}, seed=0, **kwargs)  # fmt: skip
+
+
+def test_a_diverging_training_stops_naming_the_loss_and_the_step():
+    with pytest.raises(TrainingDivergedError, match=r"diverged at step \d+ \(gradient step \d+\): .*train/critic_loss = inf"):
+        diverging_model().learn(200)
+
+
+def test_a_diverging_training_can_warn_once_and_go_on():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = diverging_model(on_divergence="warn").learn(200)
+    diverged = [w for w in caught if "training diverged" in str(w.message)]
+    assert model.num_timesteps == 200 and len(diverged) == 1 and diverged[0].category is RuntimeWarning
+
+
+def test_a_clamp_that_pins_most_targets_warns_once():
+    def learn(env) -> list[str]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            SACSBD("MlpPolicy", env, latent_dim=2, batch_size=16, policy_kwargs={"net_arch": [8]}, seed=0).learn(100)
+        return [str(w.message) for w in caught if "lie at the clamp" in str(w.message)]
+
+    pinned = learn(gym.wrappers.TransformReward(PointReach(), lambda r: r + 1000.0))  # every target is >= 1000
+    assert len(pinned) == 1 and "of the critics' targets of the last batch lie at the clamp +-100" in pinned[0]
+    assert learn(PointReach()) == [], "rewards of the clamp's scale: no warning"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"allow_other_agents": "false"}, "allow_other_agents must be True or False, got 'false'"),
+        ({"behavior": "False"}, "behavior must be True or False, got 'False'"),
+        ({"zero_z": 1}, "zero_z must be True or False, got 1"),
+        ({"latent_bound": 0}, "latent_bound must be a finite number > 0, got 0"),
+        ({"latent_bound": float("nan")}, "latent_bound must be a finite number > 0"),
+    ],
+)
+def test_hierarchical_env_flags_are_booleans(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        HierarchicalSkillEnv(TwoPointReach(), {"a": [primitive(agent="b")], "b": [primitive()]}, **kwargs)
+
+
+def test_hierarchical_env_refuses_skills_and_z_out_of_shape_or_range():
+    env = HierarchicalSkillEnv(TwoPointReach(), {"a": [primitive(), primitive()], "b": [primitive()]})
+    env.reset(seed=0)
+    z = np.zeros((2, 2), dtype=np.float32)
+    with pytest.raises(ValueError, match=r"Skill indices \[1e\+20, 0\.0\] outside the skill counts \[2, 1\]"):
+        env.step({"skill": np.array([1e20, 0.0]), "z": z})
+    with pytest.raises(ValueError, match=r"holds 3 skill indices, expected 2 \(one per agent\)"):
+        env.step({"skill": np.array([0, 0, 0]), "z": z})
+    with pytest.raises(ValueError, match=r"z has shape \(3,\), expected \(2, 2\)"):
+        env.step({"skill": np.array([0, 0]), "z": np.zeros(3)})
+    with pytest.raises(ValueError, match=r"set_zero_z: zero_z must be True or False"):
+        env.set_zero_z("yes")
+
+
+def test_ship_confines_the_name_to_its_folder_before_writing(tmp_path):
+    out = tmp_path / "deep" / "out"
+    for name in ("../../x", "/tmp/x", "jaco//x", "jaco/./x", ""):
+        with pytest.raises(ValueError, match="must be a relative path of plain names"):
+            ship(tmp_path / "no-run", name, 1, 0, out)  # refused before the run folder is read
+    assert not (tmp_path / "x.npz").exists() and not out.exists()

@@ -85,7 +85,7 @@ def test_load_without_env_predicts(tmp_path):
 def test_corrupt_zip(tmp_path):
     bad = tmp_path / "bad.zip"
     bad.write_bytes(b"not a zip at all")
-    with pytest.raises(ValueError, match="not a valid zip"):
+    with pytest.raises(ValueError, match="is not a zip archive"):
         SACSBD.load(bad)
     truncated = tmp_path / "truncated.zip"
     with zipfile.ZipFile(truncated, "w") as archive:

@@ -118,6 +118,8 @@ class SACSBDPolicy(SACPolicy):
         self.env_observation_space = check_conditionable(observation_space)
         self.latent_dim = latent_dim
         self.discriminator_arch = list(discriminator_arch) if discriminator_arch is not None else [64, 64]
+        if not isinstance(normalize_observations, (bool, np.bool_)):  # "no" is truthy
+            raise ValueError(f"normalize_observations must be True or False, got {normalize_observations!r}")
         self.normalize_observations = bool(normalize_observations)
         self.normalizer_kwargs = dict(normalizer_kwargs or {})
         if not isinstance(near_zero_output_init, bool):

@@ -113,6 +113,7 @@ def ship(
     :param also_on: env arguments to evaluate it with as well, each over ``episodes`` (e.g. ``{"arm": "left"}``)
     """
     out_dir = out_dir or PRIMITIVES_DIR
+    path = primitive_path(out_dir, name)  # before anything is read or written
     facts = run_facts(run_dir, checkpoint)
     primitive = FrozenPrimitive.load(facts["model"])
     env = Monitor(gym.make(facts["env_id"], **facts["env_kwargs"]))
@@ -128,7 +129,6 @@ def ship(
         other = {**facts["env_kwargs"], **kwargs}
         other_result = _success(primitive, Monitor(gym.make(facts["env_id"], **other)), episodes, seed)
         also.append({"env_kwargs": other, "success_rate": other_result.mean, "eval_episodes": other_result.n_episodes})
-    path = out_dir / f"{name}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     primitive.save(path)
     entry = {
@@ -156,6 +156,25 @@ def ship(
     manifest_path = out_dir / MANIFEST.name
     write_manifest_entry(manifest_path, name, entry, "primitive", "primitives")
     return entry
+
+
+def primitive_path(out_dir: pathlib.Path, name: str) -> pathlib.Path:
+    """
+    The file of primitive ``name`` in ``out_dir``: ``<out_dir>/<name>.npz``.
+
+    :raises ValueError: for a name that is not a relative path of plain names (``../x``, ``/abs``, ``a//b``, ``a\\b``)
+        or whose file would lie outside ``out_dir`` (through a link)
+    """
+    parts = name.split("/") if isinstance(name, str) else []
+    if not parts or any(part in ("", ".", "..") or "\\" in part or part != part.strip() for part in parts):
+        raise ValueError(
+            f"The primitive name {name!r} must be a relative path of plain names such as 'jaco/pick-right' (no '..', "
+            "no leading '/', no empty part): its file is <out>/<name>.npz"
+        )
+    path = out_dir / f"{name}.npz"
+    if not path.resolve().is_relative_to(out_dir.resolve()):
+        raise ValueError(f"The file of primitive {name!r}, {path}, lies outside the output folder {out_dir} (a link?)")
+    return path
 
 
 def _success(primitive: FrozenPrimitive, env: gym.Env, episodes: int, seed: int) -> SuccessRate:

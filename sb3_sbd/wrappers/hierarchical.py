@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sb3_sbd.checks import check_flag, check_real
 from sb3_sbd.envs.agents import get_agents, get_meta_obs_indices
 from sb3_sbd.latent_space import HybridBox
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
@@ -99,8 +100,11 @@ class HierarchicalSkillEnv(gym.Wrapper):
                 + (f"no primitive for agent(s) {missing}" if missing else "")
             )
         self.skill_interval = int(skill_interval)
-        self.behavior = bool(behavior)
-        self.allow_other_agents = bool(allow_other_agents)
+        self.behavior = check_flag(behavior, "behavior", "HierarchicalSkillEnv: ")
+        self.allow_other_agents = check_flag(allow_other_agents, "allow_other_agents", "HierarchicalSkillEnv: ")
+        zero_z = check_flag(zero_z, "zero_z", "HierarchicalSkillEnv: ")
+        # 0 would clip every z to 0; NaN would pass every z through NaN
+        latent_bound = check_real(latent_bound, "latent_bound", "HierarchicalSkillEnv: ", minimum=0.0, strict=True)
         self.skills: tuple[tuple[FrozenPrimitive, ...], ...] = tuple(
             tuple(as_primitive(p) for p in primitives[name]) for name in names
         )
@@ -122,7 +126,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
             self.latent_dim = 0
             self.action_space = skill_space
         self.latent_bound = float(latent_bound)
-        self.zero_z = bool(zero_z)
+        self.zero_z = zero_z
         self.meta_obs_indices = self._meta_indices(env, meta_obs_indices)
         # the whole observation in order (every env but AntPush): hand it on without a copy at every step
         self._sees_all = np.array_equal(self.meta_obs_indices, np.arange(env.observation_space.shape[0]))  # type: ignore[index]
@@ -150,7 +154,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
 
     def set_zero_z(self, zero_z: bool) -> None:
         """Give the primitives z = 0 from now on (True) or the meta policy's z (False); see ``zero_z``."""
-        self.zero_z = bool(zero_z)
+        self.zero_z = check_flag(zero_z, "zero_z", "HierarchicalSkillEnv.set_zero_z: ")
 
     def _check_primitives(self) -> None:
         reference = self.skills[0][0].latent_dim
@@ -181,16 +185,21 @@ class HierarchicalSkillEnv(gym.Wrapper):
     def _parse(self, action: Any) -> tuple[list[int], np.ndarray | None]:
         n_agents = len(self.agents)
         if self.behavior:
-            skills = _skill_indices(action["skill"], n_agents)
-            latents = np.asarray(action["z"], dtype=np.float32).reshape(n_agents, self.latent_dim)
+            if not isinstance(action, Mapping) or not {"skill", "z"} <= set(action):
+                raise ValueError(f"The meta action is a dict of 'skill' and 'z' (behavior=True), got {action!r}")
+            skills = _skill_indices(action["skill"], self.skill_counts)
+            latents = np.asarray(action["z"], dtype=np.float32)
+            if latents.size != n_agents * self.latent_dim:
+                raise ValueError(
+                    f"The meta action's z has shape {latents.shape}, expected ({n_agents}, {self.latent_dim}): one z of "
+                    f"{self.latent_dim} per agent"
+                )
+            latents = latents.reshape(n_agents, self.latent_dim)
             if not np.isfinite(latents).all():
                 raise ValueError(f"The behavior embeddings z of the meta action hold NaN or infinite values: {latents}")
             latents = np.minimum(np.maximum(latents, -self.latent_bound), self.latent_bound)
         else:
-            skills, latents = _skill_indices(action, n_agents), None
-        # plain Python on a few entries: cheaper than numpy, and this runs at every meta step
-        if not all(0 <= skill < count for skill, count in zip(skills, self.skill_counts, strict=True)):
-            raise ValueError(f"Skill indices {skills} outside the skill counts {list(self.skill_counts)}")
+            skills, latents = _skill_indices(action, self.skill_counts), None
         return skills, latents
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -235,14 +244,24 @@ class HierarchicalSkillEnv(gym.Wrapper):
         return self._meta_obs(obs), total, terminated, truncated, info
 
 
-def _skill_indices(skill: Any, n_agents: int) -> list[int]:
-    """Skill indices as ints; NaN, infinite or fractional entries are refused rather than truncated."""
-    values = np.asarray(skill).reshape(n_agents)
+def _skill_indices(skill: Any, counts: tuple[int, ...]) -> list[int]:
+    """
+    Skill indices as ints, one per agent; NaN, infinite or fractional entries are refused rather than truncated, and
+    entries outside the skill counts before they are cast (1e20 would become -9223372036854775808).
+    """
+    values = np.asarray(skill)
+    if values.size != len(counts):
+        raise ValueError(f"The meta action holds {values.size} skill indices, expected {len(counts)} (one per agent)")
+    values = values.reshape(len(counts))
     if values.dtype.kind not in "iu" and (
         values.dtype.kind != "f" or not np.isfinite(values).all() or (values != np.round(values)).any()
     ):
         raise ValueError(f"Skill indices must be integers, got {values.tolist()}")
-    return values.astype(np.int64).tolist()
+    # plain Python on a few entries: cheaper than numpy, and this runs at every meta step
+    listed = values.tolist()
+    if not all(0 <= skill < count for skill, count in zip(listed, counts, strict=True)):
+        raise ValueError(f"Skill indices {listed} outside the skill counts {list(counts)}")
+    return [int(skill) for skill in listed]
 
 
 class FlatHybridAction(gym.ActionWrapper):
