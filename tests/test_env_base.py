@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 from gymnasium import utils
+from gymnasium.error import ResetNeeded
 
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.envs.base import MultiAgentMujocoEnv
@@ -196,3 +197,41 @@ def test_success_that_does_not_end_the_episode_is_reported_on_and_paid_once():
     first = next(i for i, info in enumerate(infos) if info["is_success"])
     assert all(info["is_success"] for info in infos[first:])
     assert [info["reward_success"] for info in infos[first:]] == [10.0] + [0.0] * (len(infos) - first - 1)
+
+
+def test_reset_options_are_refused_not_ignored():
+    env = Sliders()
+    env.reset(seed=0, options={})  # no options, as gymnasium passes them
+    with pytest.raises(ValueError, match=r"Sliders\.reset\(\) takes no options, got \{'start': 1\}"):
+        env.reset(seed=0, options={"start": 1})
+
+
+def test_stepping_before_reset_is_refused():
+    env = Sliders()
+    with pytest.raises(ResetNeeded, match=r"Sliders: call reset\(\) before step\(\)"):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    assert env.step(np.zeros(2))[0].shape == (4,)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"width": 0}, "width must be a positive integer"),
+        ({"height": -1}, "height must be a positive integer"),
+        ({"width": 1e9}, "width must be a positive integer and at most 8192"),
+        ({"render_mode": "rgb"}, "render_mode must be None or one of"),
+        ({"camera_name": "nowhere"}, "the model has no camera 'nowhere'"),
+    ],
+)
+def test_render_arguments_are_checked(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        Sliders(**kwargs)
+
+
+def test_human_rendering_without_a_display_is_refused(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(ValueError, match="render_mode='human' opens a window, and there is no display"):
+        Sliders(render_mode="human")

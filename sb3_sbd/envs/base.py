@@ -70,9 +70,14 @@ import mujoco
 import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.error import ResetNeeded
 from gymnasium.spaces import Box
 
+from sb3_sbd.checks import check_count, check_real
 from sb3_sbd.envs.agents import AgentLayout, check_layout
+
+#: The largest render width or height accepted (pixels)
+MAX_RENDER_SIZE = 8192
 
 
 class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
@@ -122,6 +127,10 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
             )
         if not isinstance(frame_skip, int) or frame_skip < 1:
             raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+        where = f"{type(self).__name__}: "
+        success_reward = check_real(success_reward, "success_reward", where)
+        ctrl_cost_weight = check_real(ctrl_cost_weight, "ctrl_cost_weight", where, minimum=0.0)
+        self._check_rendering(render_mode, width, height)
         action_dim = sum(agent.action_dim for agent in agents)
         check_layout(agents, observation_dim, action_dim)
         self.agents: tuple[AgentLayout, ...] = tuple(agents)
@@ -129,8 +138,8 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         self.reward_terms: tuple[str, ...] = (*self.potential_terms, *self.step_terms, "reward_success", "reward_ctrl")
         if len(set(self.reward_terms)) != len(self.reward_terms):
             raise ValueError(f"{type(self).__name__}: reward term names repeat: {self.reward_terms}")
-        self._success_reward = float(success_reward)
-        self._ctrl_cost_weight = float(ctrl_cost_weight)
+        self._success_reward = success_reward
+        self._ctrl_cost_weight = ctrl_cost_weight
         self._model = model
         # gymnasium checks render_fps against dt; derive it, so that any frame_skip works.
         self.metadata = {**type(self).metadata, "render_fps": int(np.round(1.0 / (model.opt.timestep * frame_skip)))}
@@ -144,7 +153,11 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
             camera_name=camera_name,
             default_camera_config=default_camera_config,
         )
+        if camera_name is not None and mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0:
+            cameras = [self.model.camera(i).name for i in range(self.model.ncam)]
+            raise ValueError(f"{where}the model has no camera {camera_name!r}; its cameras: {cameras}")
         self._action_shape = (action_dim,)
+        self._needs_reset = True
         # MuJoCo counts bad qpos / qvel / qacc here (and resets the data on each)
         self._instability_warnings = tuple(
             self.data.warning[int(w)]
@@ -155,7 +168,33 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         self._succeeded = False
         self._unstable = False
 
+    def _check_rendering(self, render_mode: Any, width: Any, height: Any) -> None:
+        """Refuse a render mode the env does not have, a size of no pixels, or ``"human"`` where no window can open."""
+        where = f"{type(self).__name__}: "
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"{where}render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        check_count(width, "width", where, maximum=MAX_RENDER_SIZE)
+        check_count(height, "height", where, maximum=MAX_RENDER_SIZE)
+        if render_mode == "human":
+            from sb3_sbd.rendering import has_display
+
+            if not has_display():  # GLFW would abort the process
+                raise ValueError(
+                    f"{where}render_mode='human' opens a window, and there is no display (DISPLAY and WAYLAND_DISPLAY "
+                    "are unset): render with render_mode='rgb_array' instead"
+                )
+
     # ------------------------------------------------------------------------------------------- gymnasium
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """
+        Gymnasium's reset. The tasks take no reset options: any given are refused (rather than ignored).
+
+        :raises ValueError: for non-empty ``options``
+        """
+        if options:
+            raise ValueError(f"{type(self).__name__}.reset() takes no options, got {options!r}")
+        return super().reset(seed=seed, options=options)
+
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         model = self._model
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
@@ -168,6 +207,7 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         return self.action_space
 
     def reset_model(self) -> np.ndarray:
+        self._needs_reset = False
         self.elapsed_steps = 0
         self._succeeded = False
         self._unstable = False
@@ -179,6 +219,8 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         return {**dict.fromkeys(self.reward_terms, 0.0), "is_success": False, "physics_unstable": False, **self._diagnostics()}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
+        if self._needs_reset:
+            raise ResetNeeded(f"{type(self).__name__}: call reset() before step()")
         action = self.check_action(action)
         if self._unstable:
             return self._unstable_step()

@@ -8,6 +8,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from sb3_sbd.checks import check_real, is_real
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.envs.ant import scene
 from sb3_sbd.envs.ant.scene import AntHandle
@@ -58,10 +59,9 @@ class AntEnv(MultiAgentMujocoEnv):
         **kwargs: Any,
     ) -> None:
         low, high = healthy_z_range
-        if not low < high:
+        if not (is_real(low) and is_real(high) and low < high):  # NaN compares False
             raise ValueError(f"healthy_z_range must be (low, high) with low < high, got {healthy_z_range}")
-        if reset_noise_scale < 0:
-            raise ValueError(f"reset_noise_scale must be non-negative, got {reset_noise_scale}")
+        check_real(reset_noise_scale, "reset_noise_scale", f"{type(self).__name__}: ", minimum=0.0)
         self._healthy_z_range = (float(low), float(high))
         self._reset_noise_scale = float(reset_noise_scale)
         model = scene.build_scene(n_ants, n_box_parts, with_goal).compile()

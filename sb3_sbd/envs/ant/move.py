@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from gymnasium import utils
 
+from sb3_sbd.checks import check_flag, check_real
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.envs.ant.base import AntEnv
 
@@ -138,9 +139,9 @@ class AntMoveEnv(AntEnv):
             raise ValueError(f"Unknown AntMove direction {direction!r}: expected one of {sorted(DIRECTIONS)}")
         self.direction = direction
         self._unit = np.array(DIRECTIONS[direction])
-        self._block_weight = block_weight
-        self._success_distance = success_distance
-        self._action_noise = action_noise
+        self._block_weight = check_real(block_weight, "block_weight", "AntMoveEnv: ")
+        self._success_distance = check_real(success_distance, "success_distance", "AntMoveEnv: ", minimum=0.0, strict=True)
+        self._action_noise = check_flag(action_noise, "action_noise", "AntMoveEnv: ")
         self._start_xy = np.zeros(2)
         super().__init__(
             n_ants=1,

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from gymnasium import utils
 
+from sb3_sbd.checks import check_real
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.envs.ant.base import AntEnv
 from sb3_sbd.envs.ant.scene import BOX_START_Z
@@ -123,8 +124,8 @@ class AntPushEnv(AntEnv):
             **kwargs,
         )
         #: the success test's thresholds (read by the stage analysis of composed runs)
-        self.success_distance = success_distance
-        self.success_cos = success_cos
+        self.success_distance = check_real(success_distance, "success_distance", "AntPushEnv: ", minimum=0.0, strict=True)
+        self.success_cos = check_real(success_cos, "success_cos", "AntPushEnv: ", minimum=-1.0, maximum=1.0)
         #: per ant: whether its distance to its part has dropped below APPROACH_LATCH in this episode
         self._approached = np.zeros(2, dtype=bool)
         #: per ant: its approach potential, frozen at its value on the last step before the latch

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from gymnasium import utils
 
+from sb3_sbd.checks import check_real
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.envs.jaco.task import JacoTaskEnv, Observed, check_arm, grip_position
 
@@ -113,10 +114,10 @@ class JacoPickEnv(JacoTaskEnv, utils.EzPickle):
             **kwargs,
         )
         self.arm = check_arm(arm)
-        self._xy_coef = stability_xy_coef
-        self._rotation_coef = stability_rotation_coef
-        self._in_hand_coef = in_hand_coef
-        self._gripper_coef = gripper_coef
+        self._xy_coef = check_real(stability_xy_coef, "stability_xy_coef", "JacoPickEnv: ", minimum=0.0)
+        self._rotation_coef = check_real(stability_rotation_coef, "stability_rotation_coef", "JacoPickEnv: ", minimum=0.0)
+        self._in_hand_coef = check_real(in_hand_coef, "in_hand_coef", "JacoPickEnv: ")
+        self._gripper_coef = check_real(gripper_coef, "gripper_coef", "JacoPickEnv: ")
         super().__init__(
             arms=[arm],
             objects={"block": (*scene.OBJECT_XY[arm], scene.OBJECT_Z)},

@@ -21,6 +21,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from sb3_sbd.checks import positive_int
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.envs.jaco.pick import JacoPickEnv
 from sb3_sbd.envs.jaco.scripted import ScriptedPick
@@ -98,9 +99,9 @@ def collect_start_states(episodes: int, seed: int, every: int) -> tuple[np.ndarr
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(DEFAULT_PATH), help="output .npz file (default: the shipped file)")
-    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--episodes", type=positive_int, default=50)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--every", type=int, default=4, help="keep every n-th state (the file stays small)")
+    parser.add_argument("--every", type=positive_int, default=4, help="keep every n-th state (the file stays small)")
     args = parser.parse_args()
     qpos, model, successes = collect_start_states(args.episodes, args.seed, args.every)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
