@@ -18,6 +18,8 @@ import json
 import os
 import pathlib
 import pickle
+import re
+import warnings
 from typing import Any, TypeVar
 
 import numpy as np
@@ -27,7 +29,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
 
-from sb3_sbd.save_util import read_zip_json
+from sb3_sbd.checks import check_count, check_flag
+from sb3_sbd.save_util import CorruptFileError, check_zip_integrity, read_npz, read_zip_json
 from sb3_sbd.wrappers.latent import LatentVecEnv
 
 FORMAT = "sb3-sbd-checkpoint-1"
@@ -36,6 +39,8 @@ RECORD = "sb3_sbd_checkpoint"
 _BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 _BUFFER_SUFFIX = ".replay_buffer.npz"
 _VECNORMALIZE_SUFFIX = ".vecnormalize.pkl"
+#: ``<prefix>_<steps>_steps.zip``, the name of a checkpoint's zip
+_CHECKPOINT_NAME = re.compile(r"(?P<prefix>.+)_(?P<steps>\d+)_steps\.zip")
 
 SelfAlgorithm = TypeVar("SelfAlgorithm", bound=BaseAlgorithm)
 
@@ -63,7 +68,8 @@ class ResumableCheckpointCallback(BaseCallback):
     :param name_prefix: checkpoint files are ``<name_prefix>_<steps>_steps.zip`` and ``...steps.replay_buffer.npz``
     :param save_replay_buffer: whether to save the replay buffer (off-policy algorithms)
     :param keep_buffers: replay buffers of this many newest checkpoints are kept; older checkpoints keep their model
-        zip only (a buffer is as large as the replay memory)
+        zip only (a buffer is as large as the replay memory). With the default 2, a resume whose newest checkpoint
+        is damaged falls back to the one before it, buffer included (:func:`load_checkpoint`)
     :param verbose: 1 prints every checkpoint
     """
 
@@ -73,14 +79,14 @@ class ResumableCheckpointCallback(BaseCallback):
         save_path: str | pathlib.Path | None = None,
         name_prefix: str = "checkpoint",
         save_replay_buffer: bool = True,
-        keep_buffers: int = 1,
+        keep_buffers: int = 2,
         verbose: int = 1,
     ) -> None:
         super().__init__(verbose)
         if not isinstance(save_freq, (int, np.integer)) or isinstance(save_freq, bool) or save_freq < 1:
             raise ValueError(f"save_freq must be a positive integer (env steps), got {save_freq!r}")
-        if not isinstance(keep_buffers, (int, np.integer)) or keep_buffers < 1:
-            raise ValueError(f"keep_buffers must be a positive integer, got {keep_buffers!r}")
+        check_count(keep_buffers, "keep_buffers", "ResumableCheckpointCallback: ")
+        check_flag(save_replay_buffer, "save_replay_buffer", "ResumableCheckpointCallback: ")
         if not name_prefix or pathlib.Path(name_prefix).name != name_prefix:
             raise ValueError(f"name_prefix must be a plain file name prefix, got {name_prefix!r}")
         self.save_freq = int(save_freq)
@@ -232,6 +238,7 @@ def load_checkpoint(
     path: str | pathlib.Path,
     env: Any = None,
     load_replay_buffer: bool = True,
+    fall_back: bool = True,
     **kwargs: Any,
 ) -> SelfAlgorithm:
     """
@@ -241,15 +248,72 @@ def load_checkpoint(
     checkpoint stopped. Continue with ``model.learn(target - model.num_timesteps, reset_num_timesteps=False)``: the
     step count carries on, so ``learning_starts`` does not apply again.
 
+    Every file of the checkpoint is checked first (a truncated zip, an entry that fails its CRC-32 checksum): with
+    ``fall_back``, a damaged checkpoint is replaced by the newest older checkpoint of the same name prefix in its
+    folder that loads, with a warning that names both.
+
     :param algo_class: the algorithm class (e.g. ``SACSBD``)
     :param path: the checkpoint's zip
     :param env: the training env (needed to train on)
     :param load_replay_buffer: whether to load the checkpoint's replay buffer
+    :param fall_back: resume from an older checkpoint when this one is damaged
     :param kwargs: passed on to ``algo_class.load``
+    :raises CorruptFileError: when the checkpoint is damaged and no older one loads (the message names each tried)
     :raises ValueError: when the zip is not a checkpoint, or its buffer does not belong to it
     :raises FileNotFoundError: when the checkpoint's buffer was removed (by ``keep_buffers``)
     """
     path = pathlib.Path(path)
+    try:
+        return _load_checkpoint(algo_class, path, env, load_replay_buffer, **kwargs)
+    except CorruptFileError as error:
+        if not fall_back:
+            raise
+        damage = str(error)
+    tried = []
+    for older in older_checkpoints(path):
+        try:
+            model = _load_checkpoint(algo_class, older, env, load_replay_buffer, **kwargs)
+        except (CorruptFileError, FileNotFoundError) as error:
+            tried.append(f"{older.name}: {error}")
+            continue
+        warnings.warn(
+            f"Checkpoint {path.name} is damaged ({damage}); resuming from {older.name}, the newest older checkpoint "
+            f"that loads ({model.num_timesteps} steps)",
+            stacklevel=2,
+        )
+        return model
+    others = "; ".join(tried) if tried else f"there is no older checkpoint of its prefix in {path.parent}"
+    raise CorruptFileError(f"Checkpoint {path.name} is damaged ({damage}), and no older one replaces it: {others}")
+
+
+def older_checkpoints(path: str | pathlib.Path) -> list[pathlib.Path]:
+    """The checkpoints of the same folder and name prefix as ``path`` (``<prefix>_<steps>_steps.zip``) with fewer
+    steps, newest first; none for a zip not named as a checkpoint."""
+    path = pathlib.Path(path)
+    match = _CHECKPOINT_NAME.fullmatch(path.name)
+    if match is None:
+        return []
+    found = []
+    for other in path.parent.glob(f"{match['prefix']}_*_steps.zip"):
+        other_match = _CHECKPOINT_NAME.fullmatch(other.name)
+        if other_match and other_match["prefix"] == match["prefix"] and int(other_match["steps"]) < int(match["steps"]):
+            found.append((int(other_match["steps"]), other))
+    return [other for _, other in sorted(found, reverse=True)]
+
+
+def is_checkpoint(path: str | pathlib.Path) -> bool:
+    """Whether ``path`` is a checkpoint of :class:`ResumableCheckpointCallback`; a damaged zip is one when it is
+    named as one (``<prefix>_<steps>_steps.zip``), so that resuming from it can fall back."""
+    try:
+        return read_checkpoint_record(path) is not None
+    except CorruptFileError:
+        return _CHECKPOINT_NAME.fullmatch(pathlib.Path(path).name) is not None
+
+
+def _load_checkpoint(
+    algo_class: type[SelfAlgorithm], path: pathlib.Path, env: Any, load_replay_buffer: bool, **kwargs: Any
+) -> SelfAlgorithm:
+    check_zip_integrity(path)  # before SB3's load, which reads a damaged entry as "not a zip-file"
     record = read_checkpoint_record(path)
     if record is None:
         raise ValueError(f"{path} is not a checkpoint of ResumableCheckpointCallback (its JSON has no {RECORD!r})")
@@ -286,12 +350,12 @@ def load_replay_buffer_file(model: BaseAlgorithm, path: str | pathlib.Path, num_
     buffer = getattr(model, "replay_buffer", None)
     if not isinstance(model, OffPolicyAlgorithm) or buffer is None:
         raise ValueError(f"{type(model).__name__} has no replay buffer to load {path} into")
+    content = read_npz(path, "replay buffer of a checkpoint", max_entries=None)  # names a truncated or damaged file
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            header = json.loads(str(archive["header"]))
-            arrays = {name: archive[name] for name in _BUFFER_FIELDS if name in archive}
-    except Exception as e:  # a corrupt file: zipfile, OSError, KeyError, ValueError (NumPy's advice to unpickle)
+        header = json.loads(str(content["header"]))
+    except (KeyError, json.JSONDecodeError) as e:
         raise ValueError(f"{path} is not a readable replay buffer of a checkpoint ({type(e).__name__})") from None
+    arrays = {name: content[name] for name in _BUFFER_FIELDS if name in content}
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise ValueError(f"{path} is not a replay buffer of an sb3-sbd checkpoint")
     if num_timesteps is not None and header.get("num_timesteps") != num_timesteps:
@@ -339,8 +403,8 @@ def load_normalization_file(model: BaseAlgorithm, path: str | pathlib.Path) -> N
     try:
         with open(path, "rb") as f:
             saved = pickle.load(f)
-    except Exception as e:  # a truncated or foreign file
-        raise ValueError(f"{path} is not readable VecNormalize statistics ({type(e).__name__})") from None
+    except Exception as e:  # a truncated or damaged file
+        raise CorruptFileError(f"{path} is not readable VecNormalize statistics, truncated or damaged ({e!r})") from None
     if not isinstance(saved, VecNormalize):
         raise ValueError(f"{path} holds a {type(saved).__name__}, not VecNormalize statistics")
     if _statistics_shapes(saved.obs_rms) != _statistics_shapes(target.obs_rms):
@@ -420,8 +484,8 @@ def zoo_load_pretrained(manager: Any, hyperparams: dict[str, Any], env: Any) -> 
     )
     path = pathlib.Path(manager.trained_agent)
     algo_class = ALGOS[manager.algo]
-    if read_checkpoint_record(path) is not None:
-        model = load_checkpoint(algo_class, path, **kwargs)
+    if is_checkpoint(path):
+        model = load_checkpoint(algo_class, path, **kwargs)  # a damaged checkpoint falls back to an older one
     else:
         model = algo_class.load(path, **kwargs)
         stray = path.parent / "replay_buffer.pkl"

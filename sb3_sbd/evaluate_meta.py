@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from sb3_sbd.checks import positive_int
 from sb3_sbd.composed_env import make_composed_env
 from sb3_sbd.evaluation import SuccessRate, evaluate_success
 from sb3_sbd.frozen_meta import FrozenMetaPolicy
@@ -62,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("task", help=f"one of {', '.join(TASKS)}")
     parser.add_argument("method", help=f"one of {', '.join(MODULAR_METHODS)}")
-    parser.add_argument("--episodes", type=int, default=100, help="deterministic evaluation episodes (default 100)")
+    parser.add_argument("--episodes", type=positive_int, default=100, help="deterministic evaluation episodes (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env (default 0)")
     args = parser.parse_args(argv)
     try:

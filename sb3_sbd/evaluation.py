@@ -22,6 +22,7 @@ from stable_baselines3.common.monitor import load_results
 from stable_baselines3.common.type_aliases import PolicyPredictor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
+from sb3_sbd.checks import check_count
 from sb3_sbd.latent_space import latent_state
 from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 
@@ -86,7 +87,9 @@ def evaluate_success(
     :param on_step: called at every step of every env as ``on_step(env_index, info, done, counted)``: ``done``
         when an episode ended there, ``counted`` when it is one of the episodes this evaluation counts
     :raises KeyError: when an episode ends without ``is_success`` in its info
+    :raises ValueError: for ``n_eval_episodes`` < 1 (SB3 would return no episodes, and a NaN success rate)
     """
+    check_count(n_eval_episodes, "n_eval_episodes", "evaluate_success: ")
     successes: list[bool] = []
 
     def collect(locals_: dict[str, Any], _globals: dict[str, Any]) -> None:

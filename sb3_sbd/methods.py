@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from sb3_sbd.checks import positive_int
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.primitives import shipped_primitives
 from sb3_sbd.recipes import PrimitiveRecipe, command_line, find_recipe, log_folder, name_of_folder
@@ -244,15 +245,17 @@ def build_parser() -> argparse.ArgumentParser:
         sub = commands.add_parser(name, help=help_)
         sub.add_argument("method", help=f"one of {', '.join(METHODS)}, or all")
         sub.add_argument("task", help=f"one of {', '.join(TASKS)}, or all")
-        sub.add_argument("-n", "--n-timesteps", type=int, default=None, help="training steps (default: the yml's budget)")
+        sub.add_argument(
+            "-n", "--n-timesteps", type=positive_int, default=None, help="training steps (default: the yml's budget)"
+        )
     commands.choices["primitives"].add_argument(
         "-params", "--hyperparams", nargs="+", default=[], help="key:value settings for rl_zoo3, after the recipe's"
     )
     train = commands.choices["train"]
     train.add_argument("--seeds", type=int, nargs="+", default=[0], help="one run per seed")
     train.add_argument("-f", "--log-folder", default="logs", help="root of the runs: <log-folder>/<method>/<algo>/<task>_<n>")
-    train.add_argument("--eval-episodes", type=int, default=100, help="deterministic episodes per evaluation")
-    train.add_argument("--n-evals", type=int, default=10, help="evaluations per run, the last at the end of training")
+    train.add_argument("--eval-episodes", type=positive_int, default=100, help="deterministic episodes per evaluation")
+    train.add_argument("--n-evals", type=positive_int, default=10, help="evaluations per run, the last at the end of training")
     return parser
 
 

@@ -26,6 +26,7 @@ import pandas as pd
 
 import sb3_sbd
 from sb3_sbd import shipped_meta
+from sb3_sbd.checks import positive_int
 from sb3_sbd.composed_env import compose, primitive_checksums
 from sb3_sbd.evaluate_meta import evaluate_meta_policy
 from sb3_sbd.methods import check_task, get_method, hierarchical_kwargs, hyperparams, load_meta_run
@@ -139,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder, e.g. logs/modular-sbd/ppo/JacoBarMoving-v0_1")
     parser.add_argument("--model", help="a model file of the run to ship instead of the final <env>.zip")
-    parser.add_argument("--episodes", type=int, default=100, help="deterministic evaluation episodes (default 100)")
+    parser.add_argument("--episodes", type=positive_int, default=100, help="deterministic evaluation episodes (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env (default 0)")
     parser.add_argument("--out", type=pathlib.Path, help="folder of meta policies and manifest (default: the package's)")
     args = parser.parse_args(argv)

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sb3_sbd.checks import positive_int
 from sb3_sbd.evaluation import SeedSummary, SuccessRate, format_table, plot_success_curves, primitive_training_steps
 from sb3_sbd.methods import METHODS, TASKS, primitive_paths
 from sb3_sbd.safe_yaml import load_yaml
@@ -190,7 +191,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sb3_sbd table", description=__doc__.split("\n\n")[0].strip())
     parser.add_argument("log_folder", help="root of the runs (the -f of python -m sb3_sbd.methods train)")
     parser.add_argument("--out", default=None, help="the Markdown file to write (default: <log_folder>/results.md)")
-    parser.add_argument("--window", type=int, default=100, help="episodes of the learning curves' moving average")
+    parser.add_argument("--window", type=positive_int, default=100, help="episodes of the learning curves' moving average")
     parser.add_argument(
         "--charge-primitives",
         action=argparse.BooleanOptionalAction,

@@ -254,7 +254,7 @@ def _patch_resume(manager_cls: Any) -> None:
 
     @functools.wraps(original_load)
     def _load_pretrained_agent(self: Any, hyperparams: dict[str, Any], env: Any) -> Any:
-        if self.algo in ZOO_ALGOS or checkpoints.read_checkpoint_record(self.trained_agent) is not None:
+        if self.algo in ZOO_ALGOS or checkpoints.is_checkpoint(self.trained_agent):
             return checkpoints.zoo_load_pretrained(self, hyperparams, env)
         return original_load(self, hyperparams, env)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import pathlib
 import warnings
@@ -15,6 +16,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv
+from sb3_sbd.envs.ant.move import AntMoveEnv
+from sb3_sbd.envs.ant.push import AntPushEnv
+from sb3_sbd.envs.jaco.pick import JacoPickEnv
+from sb3_sbd.evaluation import evaluate_success
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy
 from sb3_sbd.latent_space import HybridBox
 from sb3_sbd.methods import load_meta_run
@@ -357,3 +362,43 @@ def test_ship_confines_the_name_to_its_folder_before_writing(tmp_path):
         with pytest.raises(ValueError, match="must be a relative path of plain names"):
             ship(tmp_path / "no-run", name, 1, 0, out)  # refused before the run folder is read
     assert not (tmp_path / "x.npz").exists() and not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("env_class", "kwargs", "message"),
+    [
+        (AntMoveEnv, {"ctrl_cost_weight": float("nan")}, "AntMoveEnv: ctrl_cost_weight must be a finite number >= 0"),
+        (AntMoveEnv, {"success_distance": -1}, "success_distance must be a finite number > 0, got -1"),
+        (AntMoveEnv, {"action_noise": "no"}, "action_noise must be True or False"),
+        (AntMoveEnv, {"reset_noise_scale": float("nan")}, "reset_noise_scale must be a finite number >= 0"),
+        (AntPushEnv, {"success_distance": -1}, "success_distance must be a finite number > 0"),
+        (AntPushEnv, {"success_cos": 2.0}, r"success_cos must be a finite number in \[-1, 1\]"),
+        (JacoPickEnv, {"stability_xy_coef": float("nan")}, "stability_xy_coef must be a finite number >= 0"),
+    ],
+)
+def test_env_arguments_are_checked(env_class, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        env_class(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("main", "argv"),
+    [
+        ("sb3_sbd.evaluate_meta", ["JacoBarMoving-v0", "modular-sbd", "--episodes", "-3"]),
+        ("sb3_sbd.evaluate_meta", ["JacoBarMoving-v0", "modular-sbd", "--episodes", "0"]),
+        ("sb3_sbd.primitives.ship", ["run", "--name", "jaco/x", "--episodes", "0"]),
+        ("sb3_sbd.ship_meta", ["run", "--episodes", "-1"]),
+        ("sb3_sbd.methods", ["train", "modular", "JacoBarMoving-v0", "--eval-episodes", "0"]),
+        ("sb3_sbd.table", ["runs", "--window", "0"]),
+        ("sb3_sbd.tools.record_success", ["run", "--out", "x.mp4", "--tries", "0"]),
+    ],
+)
+def test_commands_refuse_counts_below_one(main, argv, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        importlib.import_module(main).main(argv)
+    assert exit_.value.code == 2 and "expected a positive integer" in capsys.readouterr().err
+
+
+def test_evaluate_success_refuses_no_episodes():
+    with pytest.raises(ValueError, match="n_eval_episodes must be a positive integer, got -3"):
+        evaluate_success(None, PointReach(), n_eval_episodes=-3)

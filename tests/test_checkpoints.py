@@ -27,7 +27,7 @@ from sb3_sbd import SACSBD, checkpoints
 from sb3_sbd.buffers import LatentReplayBuffer
 from sb3_sbd.checkpoints import ResumableCheckpointCallback, load_checkpoint, read_checkpoint_record
 from sb3_sbd.methods import zoo_train
-from sb3_sbd.save_util import training_progress
+from sb3_sbd.save_util import CorruptFileError, training_progress
 from sb3_sbd.zoo import patch_experiment_manager, read_run
 
 BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
@@ -152,6 +152,63 @@ def test_buffer_is_loaded_only_from_its_own_checkpoint(trained, tmp_path):
     with pytest.raises(ValueError, match="not a checkpoint"):
         SACSBD("MlpPolicy", make_env(), **TINY).save(tmp_path / "plain.zip")
         load_checkpoint(SACSBD, tmp_path / "plain.zip")
+
+
+def damaged_copy(folder: pathlib.Path, target: pathlib.Path, how: str) -> None:
+    """The checkpoints at 150 (no buffer), 300 and 400, the newest (400) damaged: ``how`` says where."""
+    for name in ("checkpoint_150_steps.zip", "checkpoint_300_steps.zip", "checkpoint_300_steps.replay_buffer.npz"):
+        shutil.copy(folder / name, target / name)
+    for name in ("checkpoint_400_steps.zip", "checkpoint_400_steps.replay_buffer.npz"):
+        raw = bytearray((folder / name).read_bytes())
+        if how == "truncated" and name.endswith(".zip"):
+            raw = raw[: len(raw) // 2]
+        if how == "flipped" and name.endswith(".zip"):
+            with zipfile.ZipFile(folder / name) as archive:
+                info = archive.getinfo("policy.pth")
+            raw[info.header_offset + 30 + len(info.filename) + info.file_size // 2] ^= 0x01
+        if how == "buffer" and name.endswith(".npz"):
+            raw = raw[: len(raw) * 99 // 100]
+        (target / name).write_bytes(bytes(raw))
+
+
+@pytest.mark.parametrize(
+    ("how", "damage"),
+    [
+        ("truncated", "is a truncated zip"),
+        ("flipped", "its entry 'policy.pth' fails its checksum"),
+        ("buffer", r"checkpoint_400_steps\.replay_buffer\.npz is a truncated zip"),
+    ],
+)
+def test_a_damaged_newest_checkpoint_falls_back_to_the_one_before(trained, tmp_path, how, damage):
+    folder, callback, _ = trained
+    damaged_copy(folder, tmp_path, how)
+    newest = tmp_path / "checkpoint_400_steps.zip"
+    assert checkpoints.is_checkpoint(newest), "named as a checkpoint: RL Zoo's -i resumes it through load_checkpoint"
+    with pytest.warns(UserWarning, match=rf"Checkpoint checkpoint_400_steps\.zip is damaged \(.*{damage}.*\); resuming from "
+                      r"checkpoint_300_steps\.zip, the newest older checkpoint that loads \(300 steps\)"):  # fmt: skip
+        model = load_checkpoint(SACSBD, newest, env=make_env())
+    assert model.num_timesteps == 300 and model.replay_buffer.pos == 300
+    assert_nested_equal(snapshot(model)["buffer"], callback.snapshots[300]["buffer"])
+    with pytest.raises(CorruptFileError, match=damage):
+        load_checkpoint(SACSBD, newest, env=make_env(), fall_back=False)
+
+
+def test_a_damaged_checkpoint_with_nothing_to_fall_back_on_names_both(trained, tmp_path):
+    folder, _, _ = trained
+    damaged_copy(folder, tmp_path, "truncated")
+    for name in ("checkpoint_300_steps.zip", "checkpoint_300_steps.replay_buffer.npz"):
+        (tmp_path / name).unlink()
+    expected = (
+        r"Checkpoint checkpoint_400_steps\.zip is damaged \(.*truncated zip.*\), and no older one replaces it: "
+        r"checkpoint_150_steps\.zip: The replay buffer of checkpoint checkpoint_150_steps\.zip is missing"
+    )
+    with pytest.raises(CorruptFileError, match=expected):
+        load_checkpoint(SACSBD, tmp_path / "checkpoint_400_steps.zip", env=make_env())
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    shutil.copy(tmp_path / "checkpoint_400_steps.zip", alone / "checkpoint_400_steps.zip")
+    with pytest.raises(CorruptFileError, match="there is no older checkpoint of its prefix"):
+        load_checkpoint(SACSBD, alone / "checkpoint_400_steps.zip", env=make_env())
 
 
 class CountingBuffer(LatentReplayBuffer):

@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the envs)
+from sb3_sbd.checks import positive_int
 from sb3_sbd.composed_env import compose
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.episodes import Episode, Predictor, predictor_policy, run_episode
@@ -95,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder of a meta policy")
     parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
-    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--episodes", type=positive_int, default=20)
     parser.add_argument("--seed", type=int, default=7000)
     parser.add_argument("--z-usage", action="store_true", help="also evaluate with z = 0 (Modular-SBD runs)")
     args = parser.parse_args(argv)

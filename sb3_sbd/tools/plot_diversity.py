@@ -23,6 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 import sb3_sbd
+from sb3_sbd.checks import positive_int
 from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, TORSO, Part, Rollouts, probe
 from sb3_sbd.primitives.ship import run_facts
 
@@ -57,8 +58,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--names", nargs="+", default=["jaco/pick-right", "jaco/place-center", "jaco/push-left"])
     parser.add_argument("--twins", nargs="*", default=None, help="the twin of each name (default: its shipped -div0)")
-    parser.add_argument("--latents", type=int, default=5, help="number of z values, drawn from N(0, I)")
-    parser.add_argument("--starts", type=int, default=5, help="start states per z")
+    parser.add_argument("--latents", type=positive_int, default=5, help="number of z values, drawn from N(0, I)")
+    parser.add_argument("--starts", type=positive_int, default=5, help="start states per z")
     parser.add_argument("--seed", type=int, default=0, help="seed of the z draws; start seeds are seed + 100 + i")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("logs/diversity"), help="folder of the figures")
     args = parser.parse_args(argv)

@@ -21,6 +21,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from sb3_sbd.checks import positive_int
+
 
 def success_curve(run_dirs: Sequence[pathlib.Path], window: int) -> tuple[np.ndarray, np.ndarray]:
     """
@@ -50,7 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("runs", nargs="+", help="RL Zoo run folders; join a run and its resumed folder with +")
     parser.add_argument("--labels", nargs="*", default=None, help="one label per run (default: the folder names)")
-    parser.add_argument("--window", type=int, default=10_000, help="env steps per point (default 10000)")
+    parser.add_argument("--window", type=positive_int, default=10_000, help="env steps per point (default 10000)")
     parser.add_argument("--title", default="training success (stochastic actions)")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("logs/training.png"))
     args = parser.parse_args(argv)

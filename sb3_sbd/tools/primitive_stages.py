@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd
+from sb3_sbd.checks import positive_int
 from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.primitives.ship import run_facts
 
@@ -63,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m sb3_sbd primitive_stages", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("models", nargs="+", type=pathlib.Path, help="SACSBD zips of one RL Zoo run (final or checkpoints)")
-    parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes per model")
+    parser.add_argument("--episodes", type=positive_int, default=10, help="deterministic episodes per model")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (and of its z)")
     args = parser.parse_args(argv)
     # env id and kwargs from the run folder; naming a model file lets a run that is still training be probed

@@ -19,6 +19,7 @@ import gymnasium as gym
 import imageio
 
 import sb3_sbd  # noqa: F401  (registers the envs)
+from sb3_sbd.checks import positive_int
 from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.methods import load_meta_run
 
@@ -31,7 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
     parser.add_argument("--out", type=pathlib.Path, required=True, help="mp4 to write")
     parser.add_argument("--seed", type=int, default=5000, help="seed of the first episode tried")
-    parser.add_argument("--tries", type=int, default=100, help="episodes tried before giving up")
+    parser.add_argument("--tries", type=positive_int, default=100, help="episodes tried before giving up")
     args = parser.parse_args(argv)
     env_id, wrapper, model = load_meta_run(args.run_dir, args.model)
 

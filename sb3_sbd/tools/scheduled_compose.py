@@ -30,6 +30,7 @@ import numpy as np
 from gymnasium.envs.mujoco import MujocoEnv
 
 import sb3_sbd
+from sb3_sbd.checks import positive_int
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.episodes import run_episode
 from sb3_sbd.methods import hierarchical_kwargs, hyperparams
@@ -67,10 +68,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m sb3_sbd scheduled_compose", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--env", choices=TASKS, default="JacoPickPushPlace-v0")
-    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--episodes", type=positive_int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hold", type=int, default=5, help="steps with the object up before switching to place")
-    parser.add_argument("--switch", type=int, default=80, help="switch to place after this many steps in any case")
+    parser.add_argument("--switch", type=positive_int, default=80, help="switch to place after this many steps in any case")
     parser.add_argument("--modular", action="store_true", help="use the diversity-0 twins (ppo_modular.yml's)")
     args = parser.parse_args(argv)
     skills = hierarchical_kwargs(hyperparams("modular" if args.modular else "modular-sbd", args.env))

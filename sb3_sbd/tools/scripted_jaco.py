@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
+from sb3_sbd.checks import positive_int
 from sb3_sbd.envs.jaco.scripted import (
     ScriptedBarMoving,
     ScriptedPick,
@@ -41,8 +42,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_sbd scripted_jaco", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--episodes", type=int, default=50, help="episodes per primitive task")
-    parser.add_argument("--composite-episodes", type=int, default=10, help="episodes per two-arm task")
+    parser.add_argument("--episodes", type=positive_int, default=50, help="episodes per primitive task")
+    parser.add_argument("--composite-episodes", type=positive_int, default=10, help="episodes per two-arm task")
     args = parser.parse_args(argv)
     for cases, episodes in ((PRIMITIVES, args.episodes), (COMPOSITES, args.composite_episodes)):
         for env_id, kwargs, script in cases:
