@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import pathlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,42 +74,72 @@ def load_yaml(source: str | pathlib.Path) -> Any:
         raise ValueError(f"{where} is not valid YAML: {e}") from None
 
 
-def read_python_value(text: str) -> Any:
+def read_python_value(text: str, names: Mapping[str, Any] | None = None) -> Any:
     """
     The value of a Python expression of an RL Zoo hyperparameter file, such as
     ``"dict(net_arch=dict(pi=[64, 64]), activation_fn=nn.ReLU)"``, which ``rl_zoo3 train`` passes to ``eval``. Read
     here without running it: literals (numbers, strings, lists, tuples, dicts, True/False/None), ``dict(key=...)``
-    calls and ``torch.nn`` modules named ``nn.<Module>``.
+    calls and ``torch.nn`` modules named ``nn.<Module>``; with ``names``, also the classes those names (and their
+    attributes, ``th.optim.Adam``) are, never a function or any other object.
 
+    :param text: the expression
+    :param names: the names an expression may use, e.g. those of the module where rl_zoo3 evaluates it
     :raises ValueError: for any other expression (a function call, a name, an operation), naming it
     """
     try:
-        return _python_value(ast.parse(text.strip(), mode="eval").body)
+        return _python_value(ast.parse(text.strip(), mode="eval").body, names or {})
     except SyntaxError as e:
         raise ValueError(f"{text!r} is not a Python expression: {e.msg}") from None
     except ValueError as e:
-        raise ValueError(
-            f"{text!r}: {e}; only literals, dict(key=...) and nn.<Module> are read (rl_zoo3 train runs any expression)"
-        ) from None
+        allowed = "literals, dict(key=...), nn.<Module> and classes" if names else "literals, dict(key=...) and nn.<Module>"
+        raise ValueError(f"{text!r}: {e}; only {allowed} are read (rl_zoo3 train runs any expression)") from None
 
 
-def _python_value(node: ast.expr) -> Any:
+def _python_value(node: ast.expr, names: Mapping[str, Any]) -> Any:
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
         if any(keyword.arg is None for keyword in node.keywords):
             raise ValueError("dict(**...) is not read")
-        return {keyword.arg: _python_value(keyword.value) for keyword in node.keywords}
-    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "nn":
+        return {keyword.arg: _python_value(keyword.value, names) for keyword in node.keywords}
+    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "nn" and "nn" not in names:
         module = getattr(nn, node.attr, None)
         if not (isinstance(module, type) and issubclass(module, nn.Module)):
             raise ValueError(f"nn.{node.attr} is not a torch.nn module")
         return module
+    if isinstance(node, (ast.Name, ast.Attribute)) and names and _root_name(node) in names:
+        return _named_class(node, names)
     if isinstance(node, (ast.List, ast.Tuple)):
-        items = [_python_value(item) for item in node.elts]
+        items = [_python_value(item, names) for item in node.elts]
         return items if isinstance(node, ast.List) else tuple(items)
     if isinstance(node, ast.Dict) and None not in node.keys:  # (a None key is a ** entry, refused below)
         pairs = zip(node.keys, node.values, strict=True)
-        return {_python_value(key): _python_value(value) for key, value in pairs}  # type: ignore[arg-type]
+        return {_python_value(key, names): _python_value(value, names) for key, value in pairs}  # type: ignore[arg-type]
     try:
         return ast.literal_eval(node)  # numbers (also negative), strings, sets, ...
     except ValueError:
         raise ValueError(f"{ast.unparse(node)!r} is not a literal") from None
+
+
+def _root_name(node: ast.expr) -> str | None:
+    while isinstance(node, ast.Attribute):
+        node = node.value
+    return node.id if isinstance(node, ast.Name) else None
+
+
+def _named_class(node: ast.expr, names: Mapping[str, Any]) -> type:
+    """The class a name or attribute chain (``RMSpropTFLike``, ``th.optim.Adam``) is; looked up, nothing called."""
+    if isinstance(node, ast.Name):
+        value = names[node.id]
+    else:
+        assert isinstance(node, ast.Attribute)
+        value = getattr(_named_value(node.value, names), node.attr, None)
+    if not isinstance(value, type):
+        raise ValueError(f"{ast.unparse(node)!r} is not a class")
+    return value
+
+
+def _named_value(node: ast.expr, names: Mapping[str, Any]) -> Any:
+    if isinstance(node, ast.Name):
+        return names[node.id]
+    if isinstance(node, ast.Attribute):
+        return getattr(_named_value(node.value, names), node.attr, None)
+    raise ValueError(f"{ast.unparse(node)!r} is not a name")

@@ -238,6 +238,93 @@ def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> No
     __init__._sb3_sbd_patched = True  # type: ignore[attr-defined]
     manager_cls.__init__ = __init__
     _patch_resume(manager_cls)
+    _patch_hyperparameter_checks(manager_cls, exp_manager_module)
+
+
+#: Entries of a hyperparameter file that rl_zoo3 passes to ``eval`` when they are strings
+_EVALUATED_KEYS = ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "monitor_kwargs", "normalize")
+
+
+def check_zoo_hyperparams(hyperparams: dict[str, Any], names: dict[str, Any], where: str) -> dict[str, Any]:
+    """
+    The entry of an RL Zoo hyperparameter file as ``rl_zoo3 train`` is about to use it, with nothing left that
+    would run code the file names: each string rl_zoo3 passes to ``eval`` (``policy_kwargs``,
+    ``replay_buffer_class``, ``replay_buffer_kwargs``, ``monitor_kwargs``, ``normalize``) is read with
+    :func:`~sb3_sbd.safe_yaml.read_python_value` and replaced by its value (literals, ``dict(...)``, classes of
+    ``names``); each ``callback`` must name a callback class (a subclass of SB3's ``BaseCallback``), each
+    ``env_wrapper`` a gymnasium ``Wrapper``, each ``vec_env_wrapper`` a ``VecEnvWrapper``, a dotted ``policy`` a
+    ``BasePolicy``: rl_zoo3 imports whatever such an entry names and calls it (``builtins.open`` with the entry's
+    arguments would run).
+
+    :param hyperparams: the entry (changed in place and returned)
+    :param names: the names its expressions may use (the classes of the module where rl_zoo3 evaluates them)
+    :param where: the file and entry, for the messages
+    :raises ValueError: for an entry that would run code, naming it
+    """
+    import gymnasium as gym
+    from stable_baselines3.common.buffers import ReplayBuffer
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.policies import BasePolicy
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    for key in _EVALUATED_KEYS:
+        if isinstance(hyperparams.get(key), str):
+            try:
+                hyperparams[key] = read_python_value(hyperparams[key], names)
+            except ValueError as e:
+                raise ValueError(f"{where}: {key} {e}") from None
+    buffer_class = hyperparams.get("replay_buffer_class")
+    if buffer_class is not None and not (isinstance(buffer_class, type) and issubclass(buffer_class, ReplayBuffer)):
+        raise ValueError(f"{where}: replay_buffer_class must be a ReplayBuffer class, got {buffer_class!r}")
+    for key, base in (("callback", BaseCallback), ("env_wrapper", gym.Wrapper), ("vec_env_wrapper", VecEnvWrapper)):
+        for item in _as_list(hyperparams.get(key)):
+            name = next(iter(item)) if isinstance(item, dict) and len(item) == 1 else item
+            if isinstance(name, base if key == "callback" else type):
+                continue  # an object (callback) or class (wrapper) a Python config gave
+            if not isinstance(name, str):
+                raise ValueError(
+                    f"{where}: a {key} entry is a dotted class name or one {{name: keywords}} mapping, got {item!r}"
+                )
+            _check_named_class(name, base, key, where)
+    policy = hyperparams.get("policy")
+    if isinstance(policy, str) and "." in policy:
+        _check_named_class(policy, BasePolicy, "policy", where)
+    return hyperparams
+
+
+def _check_named_class(name: str, base: type, key: str, where: str) -> None:
+    """Refuse a dotted name that is not a subclass of ``base`` (importing its module, as rl_zoo3 will)."""
+    import importlib
+
+    module_name, _, attribute = name.rpartition(".")
+    try:
+        found = getattr(importlib.import_module(module_name), attribute) if module_name else None
+    except (ImportError, AttributeError) as e:
+        raise ValueError(f"{where}: the {key} {name!r} cannot be imported ({e})") from None
+    if not (isinstance(found, type) and issubclass(found, base)):
+        raise ValueError(
+            f"{where}: the {key} {name!r} is not a subclass of {base.__module__}.{base.__qualname__}; rl_zoo3 would call "
+            "it with the entry's arguments"
+        )
+
+
+def _patch_hyperparameter_checks(manager_cls: Any, exp_manager_module: ModuleType) -> None:
+    """Check the entry of a yml ``--conf-file`` (:func:`check_zoo_hyperparams`) before rl_zoo3 evaluates it."""
+    original = manager_cls._preprocess_hyperparams
+    import torch as th
+    from torch import nn
+
+    classes = {name: value for name, value in vars(exp_manager_module).items() if isinstance(value, type)}
+    names = {**classes, "nn": nn, "th": th}
+
+    @functools.wraps(original)
+    def _preprocess_hyperparams(self: Any, hyperparams: dict[str, Any]) -> Any:
+        config = str(self.config)
+        if config.endswith((".yml", ".yaml")):  # a Python config is code: it ran already
+            check_zoo_hyperparams(hyperparams, names, f"{config} (entry of {self.env_name.gym_id})")
+        return original(self, hyperparams)
+
+    manager_cls._preprocess_hyperparams = _preprocess_hyperparams
 
 
 def _patch_resume(manager_cls: Any) -> None:

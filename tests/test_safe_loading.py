@@ -257,3 +257,59 @@ def test_npz_arrays_are_bounded_before_they_are_read(tmp_path):
         archive.writestr("w0.npy", header.getvalue())
     with pytest.raises(ValueError, match=r"its entry 'w0' has shape \(65536, 65536\) \(4294967296 entries\), more than"):
         FrozenPrimitive.load(path)
+
+
+@pytest.mark.parametrize(
+    ("entry", "message"),
+    [
+        (
+            {"callback": [{"builtins.open": {"file": "FLAG", "mode": "w"}}]},
+            "the callback 'builtins.open' is not a subclass of",
+        ),
+        ({"callback": "os.system"}, "the callback 'os.system' is not a subclass of"),
+        (
+            {"policy_kwargs": "dict(net_arch=[8], x=open('FLAG', 'w'))"},
+            r"policy_kwargs .*\"open\(.*\)\" is not a literal",
+        ),
+        ({"monitor_kwargs": "__import__('os').system('touch FLAG')"}, "monitor_kwargs .* is not a literal"),
+        ({"policy_kwargs": "dict(optimizer_class=os.system)"}, r"policy_kwargs .*'os\.system' is not a literal"),
+        ({"env_wrapper": "builtins.exec"}, "the env_wrapper 'builtins.exec' is not a subclass of gymnasium"),
+        ({"policy": "builtins.eval"}, "the policy 'builtins.eval' is not a subclass of"),
+    ],
+)
+def test_zoo_conf_entries_that_would_run_code_are_refused(tmp_path, monkeypatch, entry, message):
+    from sb3_sbd.zoo import train
+
+    monkeypatch.chdir(tmp_path)
+    entry = {key: value.replace("FLAG", str(tmp_path / "flag")) if isinstance(value, str) else value
+             for key, value in entry.items()}  # fmt: skip
+    if "callback" in entry and isinstance(entry["callback"], list):
+        entry["callback"][0]["builtins.open"]["file"] = str(tmp_path / "flag")
+    conf = tmp_path / "conf.yml"
+    conf.write_text(yaml.dump({"Pendulum-v1": {"n_timesteps": 100, "policy": "MlpPolicy", **entry}}))
+    with pytest.raises(ValueError, match=message) as error:
+        train(["--algo", "sac_sbd", "--env", "Pendulum-v1", "-conf", str(conf), "-f", "logs"])
+    assert str(conf) in str(error.value) and "entry of Pendulum-v1" in str(error.value)
+    assert not (tmp_path / "flag").exists() and not (tmp_path / "logs").exists()
+
+
+def test_zoo_conf_entries_rl_zoo_ships_still_read():
+    import rl_zoo3.exp_manager
+
+    from sb3_sbd.zoo import check_zoo_hyperparams
+
+    names = {**{k: v for k, v in vars(rl_zoo3.exp_manager).items() if isinstance(v, type)}, "nn": th.nn, "th": th}
+    entry = {
+        "policy_kwargs": "dict(optimizer_class=RMSpropTFLike, optimizer_kwargs=dict(eps=1e-5), activation_fn=nn.ReLU)",
+        "replay_buffer_class": "HerReplayBuffer",
+        "normalize": "dict(norm_obs=True, norm_reward=False)",
+        "monitor_kwargs": "dict(info_keywords=('is_success',))",
+        "env_wrapper": [{"sb3_sbd.wrappers.HierarchicalSkillEnv": {"skill_interval": 1}}],
+        "callback": [{"sb3_sbd.checkpoints.ResumableCheckpointCallback": {"save_freq": 10}}],
+        "policy": "sb3_sbd.policies.meta_policy.MetaPolicy",
+    }
+    checked = check_zoo_hyperparams(entry, names, "test")
+    assert checked["policy_kwargs"]["optimizer_class"] is rl_zoo3.exp_manager.RMSpropTFLike
+    assert checked["replay_buffer_class"] is rl_zoo3.exp_manager.HerReplayBuffer
+    assert checked["normalize"] == {"norm_obs": True, "norm_reward": False}
+    assert checked["monitor_kwargs"] == {"info_keywords": ("is_success",)}
