@@ -3,7 +3,10 @@ Probe sb3-sbd with bad and hostile inputs, as a careful user would, and print wh
 
 - ``runs code``: a pickled payload in the file ran (it creates a flag file);
 - ``silent``: no error, and the result is wrong (a NaN went through, an interrupted run passed as finished, ...);
+- ``crash``: the process runs out of memory or dies (a probe that would abort it runs in a subprocess);
 - ``library error``: an error raised inside NumPy, torch, gymnasium or SB3, with their message;
+- ``unclear``: an error raised by sb3-sbd whose message does not name the problem the probe expects (a truncated
+  zip reported as a zip that lacks entries);
 - ``package error``: an error raised by sb3-sbd itself, naming the problem;
 - ``ok``: the right result without an error (a hostile zip loaded as a primitive without its payload running, an
   interrupted run flagged).
@@ -13,7 +16,7 @@ Run it on two checkouts to compare (``docs/safety.md`` shows the result)::
     PYTHONPATH=/path/to/old python benchmarks/safety_probes.py --json before.json
     PYTHONPATH=$PWD python benchmarks/safety_probes.py --json after.json --compare before.json
 
-It uses only APIs that both versions have; it trains two tiny models (about 10 s on one CPU core).
+It uses only APIs that both versions have; it trains a few tiny models (about two minutes on one CPU core).
 """
 
 from __future__ import annotations
@@ -26,9 +29,12 @@ import json
 import os
 import pathlib
 import pickle
+import re
+import subprocess
 import sys
 import tempfile
 import traceback
+import warnings
 import zipfile
 from collections.abc import Callable
 from typing import Any
@@ -45,10 +51,16 @@ sys.path.insert(0, str(pathlib.Path(__file__).parents[1] / "tests"))
 from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 import sb3_sbd
-from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, methods, table, zoo
+from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, evaluate_meta, methods, table, zoo
+from sb3_sbd.checkpoints import ResumableCheckpointCallback, load_checkpoint
+from sb3_sbd.envs.ant.move import AntMoveEnv
+from sb3_sbd.envs.ant.push import AntPushEnv
 from sb3_sbd.evaluation import primitive_training_steps
+from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy
+from sb3_sbd.latent_space import HybridBox
 from sb3_sbd.primitives import ship as shipping
 from sb3_sbd.primitives import shipped
+from sb3_sbd.primitives.frozen import InputNormalization
 from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
 
 PACKAGE = pathlib.Path(sb3_sbd.__file__).parent
@@ -142,6 +154,14 @@ META_CONFIG = yaml.dump(collections.OrderedDict(env_wrapper="gymnasium.wrappers.
 
 
 Probe = tuple[str, str, Callable[[], Any], Callable[[Any], bool]]
+#: The phrase (a regex) an error must contain to count as clear, for the probes that expect one.
+EXPECTED: dict[str, str] = {}
+
+
+def expect(probe: Probe, pattern: str) -> Probe:
+    """``probe``, with the phrase its error must hold (else the error counts as ``unclear``)."""
+    EXPECTED[probe[1]] = pattern
+    return probe
 
 
 def probes(model: pathlib.Path, stopped: pathlib.Path, stopped_ppo: pathlib.Path) -> list[Probe]:
@@ -331,7 +351,12 @@ def probes(model: pathlib.Path, stopped: pathlib.Path, stopped_ppo: pathlib.Path
         found.append(
             ("files", f"FrozenPrimitive.load: .npz of {label}", lambda c=content: FrozenPrimitive.load(bad_npz(c)), always)
         )
-    found.append(("files", "FrozenPrimitive.load: truncated zip", lambda: FrozenPrimitive.load(truncated(model)), always))
+    found.append(
+        expect(
+            ("files", "FrozenPrimitive.load: truncated zip", lambda: FrozenPrimitive.load(truncated(model)), always),
+            "a truncated zip",
+        )
+    )
     found.append(
         (
             "files",
@@ -386,6 +411,428 @@ def probes(model: pathlib.Path, stopped: pathlib.Path, stopped_ppo: pathlib.Path
     )
     found.append(
         ("runs", "table of a killed run (evaluations, no final model)", lambda: tabled(table_run("killed_table", None)), bool)
+    )
+    return found + reliability_probes(model)
+
+
+# ---------------------------------------------------------------- values, files and faults of the reliability pass
+
+
+def normalized(**replace: Any) -> pathlib.Path:
+    """A primitive file with input normalisation (6 inputs), some arrays or header fields replaced."""
+    path = WORK / "normalized.npz"
+    FrozenPrimitive(
+        [(np.full((3, 6), 0.1), np.zeros(3)), (np.full((2, 3), 0.1), np.zeros(2))],
+        spaces.Box(-2, 2, (4,), dtype=np.float32),
+        spaces.Box(-1, 1, (2,), dtype=np.float32),
+        2,
+        normalization=InputNormalization(np.zeros(6), np.ones(6)),
+    ).save(path)
+    with np.load(path) as archive:
+        content = dict(archive)
+    header = json.loads(str(content["header"]))
+    for key, value in replace.items():
+        if key in header or key == "normalization":
+            header[key] = value
+        elif value is None:
+            content.pop(key)
+        else:
+            content[key] = value
+    content["header"] = np.array(json.dumps(header))
+    np.savez(path, **content)
+    return path
+
+
+def primitive_act(path: pathlib.Path) -> np.ndarray:
+    """Load a primitive file and act: the action (NaN or wrong where the file's values are)."""
+    return FrozenPrimitive.load(path).act(np.full(4, 0.5, dtype=np.float32), np.zeros(2, dtype=np.float32))
+
+
+def meta_file(**replace: Any) -> pathlib.Path:
+    """A meta policy file of two agents (skills 2 and 1, z of 2) with normalisation, some arrays replaced."""
+    path = WORK / "meta.npz"
+    weights = [(np.full((4, 8), 0.1, dtype=np.float32), np.zeros(4, dtype=np.float32))]
+    weights.append((np.full((7, 4), 0.1, dtype=np.float32), np.zeros(7, dtype=np.float32)))
+    FrozenMetaPolicy(weights, "ReLU", spaces.Box(-np.inf, np.inf, (8,)), HybridBox([2, 1], 2), np.zeros(8), np.ones(8)).save(
+        path
+    )
+    with np.load(path) as archive:
+        content = {**dict(archive), **replace}
+    np.savez(path, **content)
+    return path
+
+
+def meta_predicts(path: pathlib.Path, obs: np.ndarray | None = None) -> np.ndarray:
+    return load_meta_policy(path).predict(np.zeros(8) if obs is None else obs)[0]
+
+
+def huge_layer() -> pathlib.Path:
+    """A primitive whose hidden layer has 4 million units (zeros: the file is small, the arrays are not)."""
+    path = WORK / "huge.npz"
+    width = 2**22
+    FrozenPrimitive(
+        [(np.zeros((1, 6)), np.zeros(1)), (np.zeros((2, 1)), np.zeros(2))],
+        spaces.Box(-2, 2, (4,), dtype=np.float32),
+        spaces.Box(-1, 1, (2,), dtype=np.float32),
+        2,
+    ).save(path)
+    with np.load(path) as archive:
+        content = dict(archive)
+    content.update(w0=np.zeros((width, 6), np.float32), b0=np.zeros(width, np.float32), w1=np.zeros((2, width), np.float32))
+    np.savez_compressed(path, **content)
+    return path
+
+
+def random_bytes(name: str) -> pathlib.Path:
+    path = WORK / name
+    path.write_bytes(np.random.default_rng(0).bytes(4096))
+    return path
+
+
+def cut(model: pathlib.Path, fraction: float) -> pathlib.Path:
+    path = WORK / f"cut_{int(fraction * 100)}.zip"
+    raw = model.read_bytes()
+    path.write_bytes(raw[: int(len(raw) * fraction)])
+    return path
+
+
+def flipped(source: pathlib.Path, target: pathlib.Path, entry: str = "policy.pth") -> pathlib.Path:
+    """``source`` with one bit flipped in the middle of ``entry``'s data."""
+    raw = bytearray(source.read_bytes())
+    with zipfile.ZipFile(source) as archive:
+        info = archive.getinfo(entry)
+    raw[info.header_offset + 30 + len(info.filename) + info.file_size // 2] ^= 0x01
+    target.write_bytes(bytes(raw))
+    return target
+
+
+def ship_outside(name: str, model: pathlib.Path, outside: pathlib.Path) -> Any:
+    """Ship under ``name`` into a folder deep in WORK; "wrote outside" when a file appeared at ``outside``."""
+    run = zoo_run(f"ship_{abs(hash(name))}", model)
+    try:
+        shipping.ship(run, name, 1, 0, WORK / "deep" / "ship" / "out")
+    except Exception:
+        if outside.exists():
+            return "wrote outside"
+        raise
+    return "wrote outside" if outside.exists() else "shipped"
+
+
+def unwrapped_step_before_reset() -> Any:
+    env = AntMoveEnv()
+    return env.step(np.zeros(8))
+
+
+def caught_warnings(call: Callable[[], Any]) -> list[str]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        call()
+    return [str(w.message) for w in caught]
+
+
+def diverging(clamp: bool, reward: Callable[[float], float]) -> list[str]:
+    env = gym.wrappers.TransformReward(PointReach(), reward)
+    model = SACSBD(
+        "MlpPolicy", env, latent_dim=2, batch_size=16, clamp_target_q=clamp, policy_kwargs={"net_arch": [8]}, seed=0
+    )
+    return caught_warnings(lambda: model.learn(200))
+
+
+def exit_code(main: Callable[[list[str]], Any], argv: list[str]) -> int:
+    try:
+        return int(main(argv) or 0)
+    except SystemExit as e:
+        return int(e.code or 0)
+
+
+class Reported(Exception):
+    """The outcome a subprocess probe reported (see :func:`outcome`)."""
+
+    def __init__(self, kind: str, detail: str) -> None:
+        super().__init__(detail)
+        self.kind = kind
+
+
+def in_subprocess(code: str) -> Any:
+    """Run ``code`` in a fresh interpreter without a display; a process that dies (GLFW aborts) is a crash."""
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    wrapper = (
+        "import traceback, pathlib, sb3_sbd\n"
+        "try:\n" + "".join(f"    {line}\n" for line in code.splitlines()) + "except Exception as e:\n"
+        "    frame = traceback.extract_tb(e.__traceback__)[-1]\n"
+        "    own = pathlib.Path(frame.filename).is_relative_to(pathlib.Path(sb3_sbd.__file__).parent)\n"
+        "    own = own and (frame.line or '').lstrip().startswith('raise')\n"
+        "    print('PACKAGE' if own else 'LIBRARY', type(e).__name__, str(e)[:150])\n"
+        "else:\n"
+        "    print('OK')\n"
+    )
+    result = subprocess.run([sys.executable, "-c", wrapper], capture_output=True, text=True, env=env, timeout=300)
+    if result.returncode != 0:
+        raise Reported("crash", f"the process died (exit {result.returncode}): {result.stderr.strip().splitlines()[-1:]}")
+    last = result.stdout.strip().splitlines()[-1] if result.stdout.strip() else "OK"
+    if last.startswith("PACKAGE"):
+        raise Reported("package error", last.removeprefix("PACKAGE "))
+    if last.startswith("LIBRARY"):
+        raise Reported("library error", last.removeprefix("LIBRARY "))
+    return last
+
+
+def checkpoint_folder() -> pathlib.Path:
+    """Checkpoints of a tiny SACSBD run at 100, 200 and 300 steps, all with their buffers."""
+    folder = WORK / "checkpoints"
+    if not folder.is_dir():
+        model = SACSBD("MlpPolicy", PointReach(), latent_dim=2, learning_starts=10, batch_size=16, seed=0)
+        model.learn(300, callback=ResumableCheckpointCallback(100, folder, keep_buffers=3, verbose=0))
+    return folder
+
+
+def damaged_resume(how: str) -> int:
+    """Resume from the newest checkpoint (300) damaged as ``how`` says; the step count resumed at."""
+    source = checkpoint_folder()
+    folder = WORK / f"resume_{how}"
+    folder.mkdir()
+    for path in source.iterdir():
+        (folder / path.name).write_bytes(path.read_bytes())
+    newest = folder / "checkpoint_300_steps.zip"
+    if how == "truncated":
+        newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
+    else:
+        flipped(source / newest.name, newest)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_checkpoint(SACSBD, newest, env=PointReach()).num_timesteps
+
+
+def zoo_conf(entry: dict[str, Any]) -> Any:
+    """``rl_zoo3 train -conf`` of a yml whose Pendulum entry holds ``entry`` (the payload writes FLAG)."""
+    folder = WORK / f"zoo_conf_{abs(hash(json.dumps(entry, sort_keys=True)))}"
+    folder.mkdir()
+    conf = folder / "conf.yml"
+    conf.write_text(yaml.dump({"Pendulum-v1": {"n_timesteps": 20, "policy": "MlpPolicy", "learning_starts": 10, **entry}}))
+    before = os.getcwd()
+    os.chdir(folder)
+    try:
+        with contextlib.redirect_stderr(open(os.devnull, "w")):
+            zoo.train(["--algo", "sac_sbd", "--env", "Pendulum-v1", "-conf", str(conf), "-f", "logs"])
+    finally:
+        os.chdir(before)
+    return "trained"
+
+
+def reliability_probes(model: pathlib.Path) -> list[Probe]:
+    """Bad values in loaded files, arguments and env options; damaged files; interrupted trainings; RL Zoo -conf."""
+    always: Callable[[Any], bool] = lambda result: True  # noqa: E731 (only an error is right)
+    found: list[Probe] = []
+
+    def add(category: str, name: str, call: Callable[[], Any], is_wrong: Callable[[Any], bool] = always, phrase=None):
+        found.append(expect((category, name, call, is_wrong), phrase) if phrase else (category, name, call, is_wrong))
+
+    # loaded arrays: normalisation statistics, clips, biases (silent before)
+    for label, replace, phrase in (
+        ("norm_mean NaN", {"norm_mean": np.array([np.nan, 0, 0, 0, 0, 0], np.float32)}, "norm_mean"),
+        ("norm_std 0", {"norm_std": np.zeros(6, np.float32)}, "norm_std"),
+        ("norm_std inf", {"norm_std": np.full(6, np.inf, np.float32)}, "norm_std"),
+        ("norm_std -1", {"norm_std": np.full(6, -1.0, np.float32)}, "norm_std"),
+        ("norm_std of shape (1,)", {"norm_std": np.full(1, 2.0, np.float32)}, "norm_std"),
+        ("obs_clip NaN", {"normalization": {"obs_clip": float("nan"), "normalized_clip": 5.0}}, "obs_clip"),
+        ("normalized_clip -1", {"normalization": {"obs_clip": 200.0, "normalized_clip": -1.0}}, "normalized_clip"),
+        ("bias b0 of shape (1,)", {"b0": np.zeros(1, np.float32)}, "bias of layer 0"),
+        ("n_layers 0", {"n_layers": 0}, "n_layers"),
+        ("bias b1 missing", {"b1": None}, "b1"),
+    ):
+        add(
+            "arrays",
+            f"FrozenPrimitive.load: .npz with {label}",
+            lambda r=replace: primitive_act(normalized(**r)),
+            phrase=phrase,
+        )
+    add(
+        "arrays",
+        "FrozenPrimitive.load: .npz with a hidden layer of 4M units (200 MB)",
+        lambda: primitive_act(huge_layer()),
+        phrase="more than",
+    )
+    add(
+        "arrays",
+        "FrozenPrimitive.load: .npz of random bytes",
+        lambda: primitive_act(random_bytes("random.npz")),
+        phrase="not a zip archive",
+    )
+    for label, replace, phrase in (
+        ("a NaN weight", {"w0": np.full((4, 8), np.nan, np.float32)}, "w0"),
+        ("a NaN obs_mean", {"obs_mean": np.full(8, np.nan)}, "obs_mean"),
+        ("obs_var -1", {"obs_var": np.full(8, -1.0)}, "obs_var"),
+        ("bias b1 of shape (1,)", {"b1": np.zeros(1, np.float32)}, "b1"),
+    ):
+        add("arrays", f"load_meta_policy: .npz with {label}", lambda r=replace: meta_predicts(meta_file(**r)), phrase=phrase)
+    add(
+        "arrays",
+        "FrozenMetaPolicy.predict: NaN observation",
+        lambda: meta_predicts(meta_file(), np.full(8, np.nan)),
+        phrase="NaN",
+    )
+    add(
+        "arrays",
+        "load_meta_policy: .npz of random bytes",
+        lambda: meta_predicts(random_bytes("random_meta.npz")),
+        phrase="not a zip archive",
+    )
+
+    # actions and names
+    z = np.zeros((2, 2), dtype=np.float32)
+    add(
+        "actions",
+        "HierarchicalSkillEnv.step: skill = 1e20",
+        lambda: two_points().step({"skill": np.array([1e20, 0]), "z": z}),
+        phrase=r"1e\+20",
+    )
+    add(
+        "actions",
+        "HierarchicalSkillEnv.step: 3 skills for 2 agents",
+        lambda: two_points().step({"skill": np.array([0, 0, 0]), "z": z}),
+        phrase="one per agent",
+    )
+    add(
+        "actions",
+        "HierarchicalSkillEnv.step: z of 3 entries",
+        lambda: two_points().step({"skill": np.array([0, 0]), "z": z[0, :1]}),
+        phrase="z has shape",
+    )
+    add("actions", "FrozenPrimitive.act: z of 3 entries", lambda: linear().act(np.zeros(4), np.zeros(3)), phrase="act")
+    add(
+        "paths",
+        "ship --name ../../x",
+        lambda: ship_outside("../../x", model, WORK / "deep" / "x.npz"),
+        lambda result: result == "wrote outside",
+        phrase="relative path",
+    )
+    add(
+        "paths",
+        "ship --name <absolute path>",
+        lambda: ship_outside(str(WORK / "abs" / "x"), model, WORK / "abs" / "x.npz"),
+        lambda result: result == "wrote outside",
+        phrase="relative path",
+    )
+
+    # flags and arguments
+    for label, kwargs, phrase in (
+        ("allow_other_agents='false'", {"allow_other_agents": "false"}, "allow_other_agents"),
+        ("behavior='False'", {"behavior": "False"}, "behavior"),
+        ("latent_bound=0", {"latent_bound": 0}, "latent_bound"),
+        ("latent_bound=nan", {"latent_bound": float("nan")}, "latent_bound"),
+    ):
+        # a left-over primitive of agent 'b' on agent 'a': refused unless allow_other_agents
+        other = kwargs.get("allow_other_agents") is not None
+        primitives = {"a": [linear("b" if other else None)], "b": [linear()]}
+        add(
+            "arguments",
+            f"HierarchicalSkillEnv({label})",
+            lambda k=kwargs, p=primitives: HierarchicalSkillEnv(TwoPointReach(), p, **k),
+            phrase=phrase,
+        )
+    for label, kwargs in (
+        ("policy_kwargs=dict(normalize_observations='no')", {"policy_kwargs": {"normalize_observations": "no"}}),
+        ("net_arch=[0]", {"policy_kwargs": {"net_arch": [0]}}),
+        ("discriminator_arch=[]", {"policy_kwargs": {"discriminator_arch": []}}),
+        ("gamma=1.5", {"gamma": 1.5}),
+        ("buffer_size=0", {"buffer_size": 0}),
+        ("buffer_size=-5", {"buffer_size": -5}),
+        ("batch_size=0", {"batch_size": 0}),
+        ("ent_coef=-0.5", {"ent_coef": -0.5}),
+    ):
+        add("arguments", f"SACSBD({label})", lambda k=kwargs: SACSBD("MlpPolicy", PointReach(), latent_dim=2, **k).learn(20))
+    add(
+        "arguments",
+        "SACSBD(gamma=1)",
+        lambda: SACSBD("MlpPolicy", PointReach(), latent_dim=2, gamma=1.0, learning_starts=5).learn(20),
+        phrase="gamma",
+    )
+    add(
+        "arguments",
+        "SACSBD(latent_dim=10**12)",
+        lambda: SACSBD("MlpPolicy", PointReach(), latent_dim=10**12),
+        phrase="latent_dim",
+    )
+    add(
+        "arguments",
+        "SACSBD.load(model, latent_dim=3)",
+        lambda: SACSBD.load(model, env=PointReach(), latent_dim=3),
+        phrase="latent_dim",
+    )
+
+    # envs
+    add("envs", "AntMoveEnv.reset(options={'x': 1})", lambda: AntMoveEnv().reset(seed=0, options={"x": 1}))
+    add("envs", "AntMoveEnv(render_mode='rgb_array', width=0)", lambda: AntMoveEnv(render_mode="rgb_array", width=0))
+    add("envs", "AntMoveEnv(camera_name='nowhere')", lambda: AntMoveEnv(render_mode="rgb_array", camera_name="nowhere"))
+    add("envs", "AntMoveEnv(ctrl_cost_weight=nan)", lambda: AntMoveEnv(ctrl_cost_weight=float("nan")))
+    add("envs", "AntMoveEnv(success_distance=-1)", lambda: AntMoveEnv(success_distance=-1.0))
+    add("envs", "AntPushEnv(success_distance=-1)", lambda: AntPushEnv(success_distance=-1.0))
+    add("envs", "AntMoveEnv (unwrapped) step before reset", unwrapped_step_before_reset, phrase="reset")
+    add(
+        "envs",
+        "AntMoveEnv(render_mode='human') without a display, then step",
+        lambda: in_subprocess(
+            "from sb3_sbd.envs.ant.move import AntMoveEnv\nimport numpy as np\n"
+            "env = AntMoveEnv(render_mode='human')\nenv.reset(seed=0)\nenv.step(np.zeros(8))"
+        ),
+        phrase="display",
+    )
+    add(
+        "commands",
+        "evaluate_meta JacoBarMoving-v0 modular-sbd --episodes -3",
+        lambda: exit_code(evaluate_meta.main, ["JacoBarMoving-v0", "modular-sbd", "--episodes", "-3"]),
+        lambda code: code == 0,
+    )
+
+    # training
+    add(
+        "training",
+        "SACSBD(clamp_target_q=False), a reward of 1e30",
+        lambda: diverging(False, lambda r: 1e30 if r < -0.5 else r),
+        phrase="critic_loss",
+    )
+    add(
+        "training",
+        "SACSBD(clamp_target_q=True), rewards of +1000 (every target at the clamp)",
+        lambda: diverging(True, lambda r: r + 1000.0),
+        lambda caught: not any("clamp" in m for m in caught),
+    )
+
+    # damaged files
+    for fraction in (0.5, 0.99):
+        add(
+            "faults",
+            f"FrozenPrimitive.load: zip cut to {fraction:.0%}",
+            lambda f=fraction: FrozenPrimitive.load(cut(model, f)),
+            phrase="a truncated zip",
+        )
+    add(
+        "faults",
+        "FrozenPrimitive.load: one flipped bit in policy.pth",
+        lambda: FrozenPrimitive.load(flipped(model, WORK / "flipped.zip")),
+        phrase="checksum",
+    )
+    for how in ("truncated", "flipped"):
+        add(
+            "faults",
+            f"load_checkpoint of a newest checkpoint {how} (older ones intact)",
+            lambda h=how: damaged_resume(h),
+            lambda steps: steps != 200,
+            phrase="a truncated zip|checksum",
+        )
+
+    # RL Zoo -conf files: code outside the documented list
+    add(
+        "zoo",
+        "rl_zoo3 train -conf: callback builtins.open",
+        lambda: zoo_conf({"callback": [{"builtins.open": {"file": str(FLAG), "mode": "w"}}]}),
+        phrase="callback",
+    )
+    add(
+        "zoo",
+        "rl_zoo3 train -conf: policy_kwargs string with open()",
+        lambda: zoo_conf({"policy_kwargs": f"dict(net_arch=[8], x=open('{FLAG}', 'w'))"}),
+        phrase="policy_kwargs",
     )
     return found
 
@@ -461,11 +908,17 @@ def tabled(root: pathlib.Path) -> bool:
 # ---------------------------------------------------------------- running them
 
 
-def outcome(call: Callable[[], Any], is_wrong: Callable[[Any], bool]) -> tuple[str, str]:
+def outcome(call: Callable[[], Any], is_wrong: Callable[[Any], bool], phrase: str | None = None) -> tuple[str, str]:
     FLAG.unlink(missing_ok=True)
     try:
         with contextlib.redirect_stdout(open(os.devnull, "w")):
             result = call()
+    except Reported as e:
+        if e.kind == "package error" and phrase and not re.search(phrase, str(e)):
+            return "unclear", str(e)
+        return e.kind, str(e)
+    except MemoryError as e:
+        return "crash", f"{type(e).__name__}: {str(e)[:150]}"
     except Exception as e:
         if FLAG.exists():
             return "runs code", f"{type(e).__name__} after the payload ran"
@@ -473,6 +926,8 @@ def outcome(call: Callable[[], Any], is_wrong: Callable[[Any], bool]) -> tuple[s
         frame = traceback.extract_tb(e.__traceback__)[-1]
         own = pathlib.Path(frame.filename).is_relative_to(PACKAGE) and (frame.line or "").lstrip().startswith("raise")
         where = "package error" if own else "library error"
+        if own and phrase and not re.search(phrase, str(e)):
+            where = "unclear"
         return where, f"{type(e).__name__}: {str(e).splitlines()[0][:150] if str(e) else ''}"
     if FLAG.exists():
         return "runs code", "the payload ran"
@@ -497,7 +952,7 @@ def main() -> None:
     PPO("MlpPolicy", PointReach(), n_steps=16, batch_size=16).learn(100, callback=StopAt(30)).save(stopped_ppo)
     results = {}
     for category, name, call, is_wrong in probes(model, stopped, stopped_ppo):
-        results[name] = (category, *outcome(call, is_wrong))
+        results[name] = (category, *outcome(call, is_wrong, EXPECTED.get(name)))
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
     before = json.loads(args.compare.read_text()) if args.compare else {}
