@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import io
 import json
 import pathlib
 import pickle
@@ -17,9 +18,11 @@ from toy_envs import TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive
 from sb3_sbd.evaluation import primitive_training_steps
+from sb3_sbd.frozen_meta import load_meta_policy
 from sb3_sbd.primitives import shipped
 from sb3_sbd.primitives.ship import ship
 from sb3_sbd.safe_yaml import PythonTag, load_yaml, read_python_value
+from sb3_sbd.save_util import CorruptFileError, check_zip_integrity
 from sb3_sbd.table import charged_steps
 from sb3_sbd.zoo import read_run
 
@@ -206,11 +209,107 @@ def test_manifest_problems_are_errors(tmp_path, monkeypatch):
 
 def test_corrupt_files_get_the_packages_errors(tmp_path, model_zip):
     (tmp_path / "bad.zip").write_bytes(b"PK\x03\x04 truncated")
-    with pytest.raises(ValueError, match="not a valid zip file"):
+    with pytest.raises(CorruptFileError, match="is a truncated zip"):
         FrozenPrimitive.load(tmp_path / "bad.zip")
+    raw = model_zip.read_bytes()
     truncated = tmp_path / "truncated.zip"
-    truncated.write_bytes(model_zip.read_bytes()[: model_zip.stat().st_size // 2])
-    with pytest.raises(ValueError, match=r"not a valid zip file|not a Stable-Baselines3 model zip"):
-        FrozenPrimitive.load(truncated)
+    for fraction in (0.5, 0.99):  # half: the last directory left is that of policy.pth, itself a zip
+        truncated.write_bytes(raw[: int(len(raw) * fraction)])
+        with pytest.raises(CorruptFileError, match="is a truncated zip") as error:
+            FrozenPrimitive.load(truncated)
+        assert "lacks" not in str(error.value)
+    flipped = bytearray(raw)
+    with zipfile.ZipFile(model_zip) as archive:
+        policy = archive.getinfo("policy.pth")
+    flipped[policy.header_offset + 30 + len("policy.pth") + policy.file_size // 2] ^= 0x01
+    (tmp_path / "flipped.zip").write_bytes(bytes(flipped))
+    with pytest.raises(CorruptFileError, match=r"its policy\.pth entry fails its checksum"):
+        FrozenPrimitive.load(tmp_path / "flipped.zip")
+    with pytest.raises(CorruptFileError, match=r"its entry 'policy\.pth' fails its checksum"):
+        check_zip_integrity(tmp_path / "flipped.zip")
+    check_zip_integrity(model_zip)
     with pytest.raises(FileNotFoundError):
         FrozenPrimitive.load(tmp_path / "missing.zip")
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"", "an empty file"),
+        (bytes(range(256)) * 4, "not a zip archive"),
+        (b"\x93NUMPY junk", "not a zip archive"),
+    ],
+)
+def test_npz_that_is_not_a_zip_is_named_as_such(tmp_path, content, message):
+    path = tmp_path / "p.npz"
+    path.write_bytes(content)
+    for load in (FrozenPrimitive.load, load_meta_policy):
+        with pytest.raises(ValueError, match=message) as error:
+            load(path)
+        assert "pickle" not in str(error.value) and str(path) in str(error.value)
+
+
+def test_npz_arrays_are_bounded_before_they_are_read(tmp_path):
+    path = tmp_path / "huge.npz"
+    with zipfile.ZipFile(path, "w") as archive:  # the header of a (2**16, 2**16) float32 array, without its data
+        header = io.BytesIO()
+        np.lib.format.write_array_header_1_0(header, {"descr": "<f4", "fortran_order": False, "shape": (2**16, 2**16)})
+        archive.writestr("w0.npy", header.getvalue())
+    with pytest.raises(ValueError, match=r"its entry 'w0' has shape \(65536, 65536\) \(4294967296 entries\), more than"):
+        FrozenPrimitive.load(path)
+
+
+@pytest.mark.parametrize(
+    ("entry", "message"),
+    [
+        (
+            {"callback": [{"builtins.open": {"file": "FLAG", "mode": "w"}}]},
+            "the callback 'builtins.open' is not a subclass of",
+        ),
+        ({"callback": "os.system"}, "the callback 'os.system' is not a subclass of"),
+        (
+            {"policy_kwargs": "dict(net_arch=[8], x=open('FLAG', 'w'))"},
+            r"policy_kwargs .*\"open\(.*\)\" is not a literal",
+        ),
+        ({"monitor_kwargs": "__import__('os').system('touch FLAG')"}, "monitor_kwargs .* is not a literal"),
+        ({"policy_kwargs": "dict(optimizer_class=os.system)"}, r"policy_kwargs .*'os\.system' is not a literal"),
+        ({"env_wrapper": "builtins.exec"}, "the env_wrapper 'builtins.exec' is not a subclass of gymnasium"),
+        ({"policy": "builtins.eval"}, "the policy 'builtins.eval' is not a subclass of"),
+    ],
+)
+def test_zoo_conf_entries_that_would_run_code_are_refused(tmp_path, monkeypatch, entry, message):
+    from sb3_sbd.zoo import train
+
+    monkeypatch.chdir(tmp_path)
+    entry = {key: value.replace("FLAG", str(tmp_path / "flag")) if isinstance(value, str) else value
+             for key, value in entry.items()}  # fmt: skip
+    if "callback" in entry and isinstance(entry["callback"], list):
+        entry["callback"][0]["builtins.open"]["file"] = str(tmp_path / "flag")
+    conf = tmp_path / "conf.yml"
+    conf.write_text(yaml.dump({"Pendulum-v1": {"n_timesteps": 100, "policy": "MlpPolicy", **entry}}))
+    with pytest.raises(ValueError, match=message) as error:
+        train(["--algo", "sac_sbd", "--env", "Pendulum-v1", "-conf", str(conf), "-f", "logs"])
+    assert str(conf) in str(error.value) and "entry of Pendulum-v1" in str(error.value)
+    assert not (tmp_path / "flag").exists() and not (tmp_path / "logs").exists()
+
+
+def test_zoo_conf_entries_rl_zoo_ships_still_read():
+    import rl_zoo3.exp_manager
+
+    from sb3_sbd.zoo import check_zoo_hyperparams
+
+    names = {**{k: v for k, v in vars(rl_zoo3.exp_manager).items() if isinstance(v, type)}, "nn": th.nn, "th": th}
+    entry = {
+        "policy_kwargs": "dict(optimizer_class=RMSpropTFLike, optimizer_kwargs=dict(eps=1e-5), activation_fn=nn.ReLU)",
+        "replay_buffer_class": "HerReplayBuffer",
+        "normalize": "dict(norm_obs=True, norm_reward=False)",
+        "monitor_kwargs": "dict(info_keywords=('is_success',))",
+        "env_wrapper": [{"sb3_sbd.wrappers.HierarchicalSkillEnv": {"skill_interval": 1}}],
+        "callback": [{"sb3_sbd.checkpoints.ResumableCheckpointCallback": {"save_freq": 10}}],
+        "policy": "sb3_sbd.policies.meta_policy.MetaPolicy",
+    }
+    checked = check_zoo_hyperparams(entry, names, "test")
+    assert checked["policy_kwargs"]["optimizer_class"] is rl_zoo3.exp_manager.RMSpropTFLike
+    assert checked["replay_buffer_class"] is rl_zoo3.exp_manager.HerReplayBuffer
+    assert checked["normalize"] == {"norm_obs": True, "norm_reward": False}
+    assert checked["monitor_kwargs"] == {"info_keywords": ("is_success",)}

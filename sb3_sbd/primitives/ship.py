@@ -26,6 +26,7 @@ import pandas as pd
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
+from sb3_sbd.checks import positive_int
 from sb3_sbd.diversity import held_out_diversity
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
@@ -111,6 +112,7 @@ def ship(
     :param also_on: env arguments to evaluate it with as well, each over ``episodes`` (e.g. ``{"arm": "left"}``)
     """
     out_dir = out_dir or PRIMITIVES_DIR
+    path = primitive_path(out_dir, name)  # before anything is read or written
     facts = run_facts(run_dir, checkpoint)
     primitive = FrozenPrimitive.load(facts["model"])
     env = Monitor(gym.make(facts["env_id"], **facts["env_kwargs"]))
@@ -126,7 +128,6 @@ def ship(
         other = {**facts["env_kwargs"], **kwargs}
         other_result = _success(primitive, Monitor(gym.make(facts["env_id"], **other)), episodes, seed)
         also.append({"env_kwargs": other, "success_rate": other_result.mean, "eval_episodes": other_result.n_episodes})
-    path = out_dir / f"{name}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     primitive.save(path)
     entry = {
@@ -154,6 +155,25 @@ def ship(
     manifest_path = out_dir / MANIFEST.name
     write_manifest_entry(manifest_path, name, entry, "primitive", "primitives")
     return entry
+
+
+def primitive_path(out_dir: pathlib.Path, name: str) -> pathlib.Path:
+    """
+    The file of primitive ``name`` in ``out_dir``: ``<out_dir>/<name>.npz``.
+
+    :raises ValueError: for a name that is not a relative path of plain names (``../x``, ``/abs``, ``a//b``, ``a\\b``)
+        or whose file would lie outside ``out_dir`` (through a link)
+    """
+    parts = name.split("/") if isinstance(name, str) else []
+    if not parts or any(part in ("", ".", "..") or "\\" in part or part != part.strip() for part in parts):
+        raise ValueError(
+            f"The primitive name {name!r} must be a relative path of plain names such as 'jaco/pick-right' (no '..', "
+            "no leading '/', no empty part): its file is <out>/<name>.npz"
+        )
+    path = out_dir / f"{name}.npz"
+    if not path.resolve().is_relative_to(out_dir.resolve()):
+        raise ValueError(f"The file of primitive {name!r}, {path}, lies outside the output folder {out_dir} (a link?)")
+    return path
 
 
 def _success(primitive: FrozenPrimitive, env: gym.Env, episodes: int, seed: int) -> SuccessRate:
@@ -205,7 +225,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("run_dir", type=pathlib.Path, help="RL Zoo run folder, e.g. logs/sac_sbd/JacoPick-v0_1")
     parser.add_argument("--name", required=True, help="primitive name, e.g. jaco/pick-right or jaco/pick-right-div0")
-    parser.add_argument("--episodes", type=int, default=100, help="deterministic evaluation episodes (default 100)")
+    parser.add_argument("--episodes", type=positive_int, default=100, help="deterministic evaluation episodes (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env and of the z draws")
     parser.add_argument("--checkpoint", help="a model file of the run to ship instead of the final one")
     parser.add_argument("--out", type=pathlib.Path, default=PRIMITIVES_DIR, help="folder of primitives and manifest")

@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the envs)
+from sb3_sbd.checks import positive_int
 from sb3_sbd.episodes import predictor_policy, run_episode
 from sb3_sbd.methods import load_meta_run
 from sb3_sbd.rendering import save_video
@@ -36,8 +37,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--model", help="model file in the run folder (default: the final <env>.zip)")
     parser.add_argument("--out", type=pathlib.Path, required=True, help="mp4 to write")
     parser.add_argument("--seed", type=int, default=5000, help="seed of the first episode tried")
-    parser.add_argument("--tries", type=int, default=100, help="episodes tried before giving up")
-    parser.add_argument("--slowdown", type=int, default=5, help="how many times slower than real time (default 5)")
+    parser.add_argument("--tries", type=positive_int, default=100, help="episodes tried before giving up")
+    parser.add_argument("--slowdown", type=positive_int, default=5, help="how many times slower than real time (default 5)")
     parser.add_argument("--stills", type=pathlib.Path, default=None, help="PNG of the first, middle and last frame")
     args = parser.parse_args(argv)
     if (args.run_dir is None) == (args.shipped is None):
