@@ -12,11 +12,14 @@ says how to make them and exits with 2), and chooses the evaluation schedule tha
     python -m sb3_sbd.methods train rl-sbd AntPush-v0 --seeds 0 1 2
     python -m sb3_sbd.methods train all all -n 20000 --eval-episodes 10     # a quick pass over everything
     python -m sb3_sbd.methods primitives modular-sbd JacoPickPushPlace-v0  # trains the primitives it needs
+    python -m sb3_sbd.methods train all all --seeds 0 1 2 --ray auto       # one Ray task per run (sb3_sbd.ray_sweep)
+    python -m sb3_sbd.methods train all all --seeds 0 1 2 --resume         # skip finished runs, resume stopped ones
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -27,7 +30,9 @@ import yaml
 
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.primitives import shipped_primitives
+from sb3_sbd.ray_sweep import SweepRun, report, run_on_ray
 from sb3_sbd.recipes import PrimitiveRecipe, command_line, find_recipe, log_folder, name_of_folder
+from sb3_sbd.resume import run_state
 from sb3_sbd.zoo import hyperparams_dir, read_run
 from sb3_sbd.zoo import train as zoo_train
 
@@ -253,6 +258,21 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("-f", "--log-folder", default="logs", help="root of the runs: <log-folder>/<method>/<algo>/<task>_<n>")
     train.add_argument("--eval-episodes", type=int, default=100, help="deterministic episodes per evaluation")
     train.add_argument("--n-evals", type=int, default=10, help="evaluations per run, the last at the end of training")
+    train.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the runs that finished, resume stopped ones from their newest checkpoint, train the others",
+    )
+    train.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run each (method, task, seed) as a Ray task: on a local Ray instance, or on the cluster at ADDRESS (auto, "
+        "<head>:6379, ray://<head>:10001); the log folder must be at the same path on every node",
+    )
+    train.add_argument("--ray-cpus", type=float, default=1.0, help="CPUs each Ray task asks for")
     return parser
 
 
@@ -290,18 +310,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     if missing:
         skipped = ", ".join(f"{get_method(m).label} on {t}" for m, t in missing)
         print(f"Skipping {skipped}: primitives missing (how to make them is printed at the end)", file=sys.stderr)
+    # Ray tasks may start in another folder, several at once: an absolute log folder, a unique folder per run
+    log_folder = os.path.abspath(args.log_folder) if args.ray is not None else args.log_folder
+    runs = []
     for method in methods:
         for task in tasks:
             if (method, task) in missing:
                 continue
             for seed in args.seeds:
-                run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
-                print(command_line([*run, *zoo_args]))
-                zoo_train([*run, *zoo_args])
+                run = train_argv(method, task, seed, log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
+                run += zoo_args
+                if args.resume:
+                    state = run_state(pathlib.Path(log_folder) / method / get_method(method).algo, task, seed)
+                    if state.status == "finished":
+                        print(f"{get_method(method).label} on {task}, seed {seed}: finished in {state.path}, skipped")
+                        continue
+                    if state.status == "stopped":  # one evaluation, at the end: the one the table reads
+                        target = int(args.n_timesteps or hyperparams(method, task)["n_timesteps"])
+                        run += ["-i", str(state.path), "--eval-freq", str(max(1, target - state.steps))]
+                runs.append(SweepRun(method, task, seed, tuple([*run, "--uuid"] if args.ray is not None else run)))
+    status = 0
+    if args.ray is not None:
+        status = report(run_on_ray(runs, args.ray or None, args.ray_cpus))
+    else:
+        for sweep_run in runs:
+            print(command_line(sweep_run.argv))
+            zoo_train(list(sweep_run.argv))
     if missing:
         print("\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items()), file=sys.stderr)
         return 2
-    return 0
+    return status
 
 
 if __name__ == "__main__":
