@@ -218,7 +218,8 @@ def train(argv: Sequence[str]) -> None:
 def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> None:
     """
     Make sb3-sbd's hyperparameter file the default config of its algorithms: when no ``--conf-file`` is given,
-    rl_zoo3 looks for ``rl_zoo3/hyperparams/<algo>.yml``, which does not exist for them.
+    rl_zoo3 looks for ``rl_zoo3/hyperparams/<algo>.yml``, which does not exist for them. Also resume runs from
+    sb3-sbd's checkpoints (:func:`_patch_resume`) and give ``--optimize`` the samplers of :mod:`sb3_sbd.hpo`.
     """
     if exp_manager_module is None:
         import rl_zoo3.exp_manager
@@ -238,6 +239,10 @@ def patch_experiment_manager(exp_manager_module: ModuleType | None = None) -> No
     __init__._sb3_sbd_patched = True  # type: ignore[attr-defined]
     manager_cls.__init__ = __init__
     _patch_resume(manager_cls)
+    from sb3_sbd import hpo  # --optimize: the samplers of sb3-sbd's algorithms and of the meta PPO
+
+    hpo.register_samplers()
+    hpo.patch_objective(manager_cls)
 
 
 def _patch_resume(manager_cls: Any) -> None:
