@@ -108,8 +108,8 @@ def is_meta_policy(policy: Any) -> bool:
 
 
 def _ppo_sampler(rl_zoo_sampler: Sampler) -> Sampler:
-    @functools.wraps(sample_meta_ppo_params)
     def sample_ppo_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+        """:func:`sample_meta_ppo_params` for an experiment of sb3-sbd's ``MetaPolicy``, else RL Zoo's PPO sampler."""
         hyperparams = getattr(_experiment, "hyperparams", None) or {}
         sampler = sample_meta_ppo_params if is_meta_policy(hyperparams.get("policy")) else rl_zoo_sampler
         return sampler(trial, n_actions, n_envs, additional_args)
@@ -119,8 +119,8 @@ def _ppo_sampler(rl_zoo_sampler: Sampler) -> Sampler:
 
 
 def _ppo_converter(rl_zoo_converter: Converter) -> Converter:
-    @functools.wraps(convert_meta_ppo_params)
     def convert_ppo_params(params: dict[str, Any]) -> dict[str, Any]:
+        """:func:`convert_meta_ppo_params` for a trial of the meta PPO sampler, else RL Zoo's PPO converter."""
         return convert_meta_ppo_params(params) if "n_minibatches" in params else rl_zoo_converter(params)
 
     convert_ppo_params._sb3_sbd_rl_zoo = rl_zoo_converter  # type: ignore[attr-defined]
