@@ -13,17 +13,20 @@ says how to make them and exits with 2), and chooses the evaluation schedule tha
     python -m sb3_sbd.methods train all all -n 20000 --eval-episodes 10     # a quick pass over everything
     python -m sb3_sbd.methods train all all -n 20000 --eval-episodes 10 --resume   # after a Ctrl-C: the rest
     python -m sb3_sbd.methods primitives modular-sbd JacoPickPushPlace-v0  # trains the primitives it needs
+    python -m sb3_sbd.methods train all all --seeds 0 1 2 --ray auto       # one Ray task per run (sb3_sbd.ray_sweep)
 
 ``train`` says before each run which of how many it is and, after the first, about how long the rest will take.
 Ctrl-C stops the whole sweep, not only the run it is in: RL Zoo saves that run's model (and, where its yml has a
 :class:`~sb3_sbd.checkpoints.ResumableCheckpointCallback`, a checkpoint), and the runner says how to go on:
 the same command with ``--resume`` skips the runs that finished and resumes the interrupted one from its newest
-checkpoint (a run without checkpoints starts again).
+checkpoint (a run without checkpoints starts again). With ``--ray`` the runs go to Ray as tasks, the same
+``--resume`` applying to each.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import signal
 import sys
@@ -34,10 +37,11 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
-from sb3_sbd.checkpoints import latest_checkpoint
+from sb3_sbd.checkpoints import checkpoint_steps, latest_checkpoint
 from sb3_sbd.checks import positive_int
 from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.primitives import shipped_primitives
+from sb3_sbd.ray_sweep import SweepRun, report, run_on_ray
 from sb3_sbd.recipes import PrimitiveRecipe, command_line, find_recipe, log_folder, name_of_folder
 from sb3_sbd.safe_yaml import load_yaml
 from sb3_sbd.zoo import hyperparams_dir, read_run
@@ -291,6 +295,15 @@ def resume_point(folders: Sequence[pathlib.Path]) -> pathlib.Path | None:
     return None
 
 
+def resume_argv(checkpoint: pathlib.Path, target: int) -> list[str]:
+    """
+    The arguments that resume a run from a checkpoint: ``-i`` and one evaluation at the end of the steps left
+    (RL Zoo's evaluation callback counts from 0 in the resumed process, so the run's ``--eval-freq`` would skip it),
+    the one ``python -m sb3_sbd.table`` reads.
+    """
+    return ["-i", str(checkpoint), "--eval-freq", str(max(1, target - checkpoint_steps(checkpoint)))]
+
+
 def _duration(seconds: float) -> str:
     minutes = round(seconds / 60)
     return f"{seconds:.0f} s" if seconds < 90 else f"{minutes} min" if minutes < 90 else f"{seconds / 3600:.1f} h"
@@ -354,6 +367,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="skip the runs that finished (same method, task, seed and steps under the log folder) and resume an "
         "interrupted one from its newest checkpoint: the same command again after a Ctrl-C",
     )
+    train.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run each (method, task, seed) as a Ray task: on a local Ray instance, or on the cluster at ADDRESS (auto, "
+        "<head>:6379, ray://<head>:10001); the log folder must be at the same path on every node",
+    )
+    train.add_argument("--ray-cpus", type=float, default=1.0, help="CPUs each Ray task asks for")
     return parser
 
 
@@ -392,13 +415,35 @@ def main(argv: Sequence[str] | None = None) -> int:
         skipped = ", ".join(f"{get_method(m).label} on {t}" for m, t in missing)
         print(f"Skipping {skipped}: primitives missing (how to make them is printed at the end)", file=sys.stderr)
     planned = [(m, t, seed) for m in methods for t in tasks if (m, t) not in missing for seed in args.seeds]
-    stopped = sweep(planned, args, zoo_args)
-    if stopped:
+    status = 0
+    if args.ray is not None:
+        status = report(run_on_ray(ray_runs(planned, args, zoo_args), args.ray or None, args.ray_cpus))
+    elif sweep(planned, args, zoo_args):
         return 130
     if missing:
         print("\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items()), file=sys.stderr)
         return 2
-    return 0
+    return status
+
+
+def ray_runs(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo_args: Sequence[str]) -> list[SweepRun]:
+    """
+    The planned runs as Ray tasks (:mod:`sb3_sbd.ray_sweep`): with an absolute log folder and RL Zoo's ``--uuid``,
+    since Ray tasks may start in another folder, several at once; with ``--resume`` the finished runs are left out
+    and an interrupted one resumes from its newest checkpoint, as in :func:`sweep`.
+    """
+    log_folder = os.path.abspath(args.log_folder)
+    runs = []
+    for method, task, seed in planned:
+        folders = run_folders(log_folder, method, task, seed) if args.resume else []
+        if args.resume and (done := finished_run(folders, run_steps(method, task, args.n_timesteps))) is not None:
+            print(f"{get_method(method).label} on {task}, seed {seed}: finished already in {done}, skipped")
+            continue
+        run = train_argv(method, task, seed, log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
+        if (checkpoint := resume_point(folders) if args.resume else None) is not None:
+            run += resume_argv(checkpoint, run_steps(method, task, args.n_timesteps))
+        runs.append(SweepRun(method, task, seed, (*run, *zoo_args, "--uuid")))
+    return runs
 
 
 def sweep(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo_args: Sequence[str]) -> bool:
@@ -418,7 +463,7 @@ def sweep(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo
         run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
         checkpoint = resume_point(folders) if args.resume else None
         if checkpoint is not None:
-            run += ["-i", str(checkpoint)]
+            run += resume_argv(checkpoint, n)
         left = sum(steps[k - 1 :])
         estimate = f"; about {_duration(spent / trained * left)} left at the speed so far" if trained else ""
         print(f"{label}{' (resumed from ' + str(checkpoint) + ')' if checkpoint else ''}{estimate}", flush=True)

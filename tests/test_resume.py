@@ -1,0 +1,44 @@
+"""python -m sb3_sbd.methods train --resume after a kill: finished runs skipped, a stopped one resumed from its newest
+checkpoint, evaluated once at its end, into the table."""
+
+import pathlib
+
+from sb3_sbd import methods, table
+
+# two PPO rollouts of 40 meta steps (one Ant Push episode each, T_low 5), a checkpoint after each
+TINY = ["train", "modular-sbd", "AntPush-v0", "--seeds", "0", "-n", "80", "--eval-episodes", "1", "--n-evals", "1"]
+TINY += ["--verbose", "0", "--hyperparams", "n_steps:40", "batch_size:40", "n_epochs:1"]
+TINY += ["callback:[{'sb3_sbd.checkpoints.ResumableCheckpointCallback':{'save_freq':40}}]"]
+
+
+def test_resume_continues_a_killed_run_from_its_newest_checkpoint_into_the_table(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert methods.run_folders("logs", "modular-sbd", "AntPush-v0", 0) == []
+    assert methods.main(TINY) == 0
+    runs = pathlib.Path("logs/modular-sbd/ppo")
+    first = runs / "AntPush-v0_1"
+    assert methods.finished_run(methods.run_folders("logs", "modular-sbd", "AntPush-v0", 0), 80) == first
+    # what a kill between the two checkpoints leaves: the first checkpoint, no final model
+    for path in [first / "AntPush-v0.zip", *first.glob("checkpoint_80_steps.*")]:
+        path.unlink()
+    folders = methods.run_folders("logs", "modular-sbd", "AntPush-v0", 0)
+    assert methods.finished_run(folders, 80) is None
+    assert methods.resume_point(folders) == first / "checkpoint_40_steps.zip"
+    assert methods.run_folders("logs", "modular-sbd", "AntPush-v0", 1) == [], "another seed's runs are not this seed's"
+    capsys.readouterr()
+
+    assert methods.main([*TINY, "--resume"]) == 0
+    out = capsys.readouterr().out
+    assert f"-i {first / 'checkpoint_40_steps.zip'} --eval-freq 40" in out, "one evaluation, at the end of the 40 left"
+    assert "at step 40: -n (or the yml's n_timesteps) is the run's total, so 40 steps are left to the target of 80" in out
+    second = runs / "AntPush-v0_2"
+    assert methods.finished_run(methods.run_folders("logs", "modular-sbd", "AntPush-v0", 0), 80) == second
+
+    assert table.main(["logs", "--out", "results.md", "--window", "1"]) == 0
+    captured = capsys.readouterr()
+    assert "| AntPush-v0 | Modular-SBD | 1 | 1 | " in (tmp_path / "results.md").read_text()
+    assert f"skipped {first}: no final model AntPush-v0.zip" in captured.err
+
+    assert methods.main([*TINY, "--resume"]) == 0
+    assert f"finished already in {second}, skipped" in capsys.readouterr().out
+    assert sorted(path.name for path in runs.iterdir()) == ["AntPush-v0_1", "AntPush-v0_2"], "nothing trained again"
