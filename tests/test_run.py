@@ -213,3 +213,21 @@ def test_output_layers_start_near_zero_as_the_reference():
     assert model.policy.diversity_bonus(observations.float(), 1.0).abs().max() < 0.05
     default = SACSBD("MlpPolicy", "Pendulum-v1", policy_kwargs={"near_zero_output_init": False}, **TINY)
     assert default.discriminator.head.weight.abs().max() > 1e-2
+
+
+def test_discriminator_weight_decay_shrinks_only_the_discriminator(tmp_path):
+    def trained(weight_decay):
+        model = SACSBD("MlpPolicy", "Pendulum-v1", policy_kwargs={"discriminator_weight_decay": weight_decay}, **TINY)
+        model.learn(150)
+        return model
+
+    plain, decayed = trained(0.0), trained(5.0)
+    groups = decayed.actor.optimizer.param_groups
+    assert [group["weight_decay"] for group in groups] == [0, 5.0], "the actor's group has none, q_phi's has it"
+    norm = lambda model: sum(p.square().sum() for p in model.discriminator.body.parameters()).item()  # noqa: E731
+    assert norm(decayed) < 0.9 * norm(plain)
+    decayed.save(tmp_path / "decayed")
+    loaded = SACSBD.load(tmp_path / "decayed")
+    assert loaded.policy.discriminator_weight_decay == 5.0 and loaded.actor.optimizer.param_groups[1]["weight_decay"] == 5.0
+    with pytest.raises(ValueError, match=r"discriminator_weight_decay must be a finite number >= 0, got -0\.1"):
+        SACSBD("MlpPolicy", "Pendulum-v1", policy_kwargs={"discriminator_weight_decay": -0.1}, **TINY)

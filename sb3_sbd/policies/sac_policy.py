@@ -94,6 +94,9 @@ class SACSBDPolicy(SACPolicy):
         None for all of it (the reference). Leaving out features that are constant through an episode but differ
         between episodes (AntMove's block heading) keeps the discriminator from recognising the episode instead of
         the behaviour (docs/sac_sbd.md).
+    :param discriminator_weight_decay: L2 penalty on the discriminator's weights and biases (Adam's coupled
+        ``weight_decay`` on its parameter group; 0, the reference, adds none): a regulariser against a q_phi that
+        memorises the episodes of its replay buffer instead of reading z from behaviour (docs/diversity.md)
     :param kwargs: passed on to SB3's ``SACPolicy``
     """
 
@@ -113,6 +116,7 @@ class SACSBDPolicy(SACPolicy):
         normalizer_kwargs: dict[str, float] | None = None,
         near_zero_output_init: bool = True,
         discriminator_obs_indices: list[int] | None = None,
+        discriminator_weight_decay: float = 0.0,
         **kwargs: Any,
     ) -> None:
         self.env_observation_space = check_conditionable(observation_space)
@@ -128,6 +132,9 @@ class SACSBDPolicy(SACPolicy):
         self.discriminator_obs_indices = check_discriminator_obs_indices(
             discriminator_obs_indices, self.env_observation_space.shape[0]
         )
+        if not isinstance(discriminator_weight_decay, (int, float)) or not 0 <= discriminator_weight_decay < np.inf:
+            raise ValueError(f"discriminator_weight_decay must be a finite number >= 0, got {discriminator_weight_decay!r}")
+        self.discriminator_weight_decay = float(discriminator_weight_decay)
         super().__init__(
             latent_observation_space(observation_space, latent_dim),
             action_space,
@@ -158,7 +165,9 @@ class SACSBDPolicy(SACPolicy):
                         layer.weight.uniform_(-OUTPUT_INIT_BOUND, OUTPUT_INIT_BOUND)
                         layer.bias.uniform_(-OUTPUT_INIT_BOUND, OUTPUT_INIT_BOUND)
         # As the reference's, the discriminator is a part of the actor's optimizer (its loss joins the actor's).
-        self.actor.optimizer.add_param_group({"params": list(self.discriminator.parameters())})
+        self.actor.optimizer.add_param_group(
+            {"params": list(self.discriminator.parameters()), "weight_decay": self.discriminator_weight_decay}
+        )
         if not {"fused", "foreach"} & self.optimizer_kwargs.keys():
             use_fused_adam(self.actor.optimizer)
             use_fused_adam(self.critic.optimizer)
@@ -173,6 +182,7 @@ class SACSBDPolicy(SACPolicy):
             normalizer_kwargs=self.normalizer_kwargs,
             near_zero_output_init=self.near_zero_output_init,
             discriminator_obs_indices=self.discriminator_obs_indices,
+            discriminator_weight_decay=self.discriminator_weight_decay,
         )
         return data
 
