@@ -13,6 +13,7 @@ How much a primitive's behavior embedding z changes what it does, measured on fr
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import asdict, dataclass, field
@@ -492,7 +493,8 @@ class HeldOutDiversityCallback(BaseCallback):
             spec = env.get_attr("spec")[0] if env is not None else None
             if spec is None:
                 raise ValueError("HeldOutDiversityCallback needs an eval_env: the training env has no registered spec")
-            self.eval_env = gym.make(spec)
+            # the spec of the training env's outer wrapper lists Monitor, which gym.make cannot recreate: the env bare
+            self.eval_env = gym.make(dataclasses.replace(spec, additional_wrappers=()))
         self._next = (self.model.num_timesteps // self.eval_freq + 1) * self.eval_freq
 
     def _on_step(self) -> bool:

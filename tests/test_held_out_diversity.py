@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
+from stable_baselines3.common.monitor import Monitor
 
 from sb3_sbd import SACSBD
 from sb3_sbd.diversity import HeldOutDiversityCallback, fit_readout, held_out_diversity, z_variance_share
@@ -100,3 +101,13 @@ def test_callback_logs_the_measures_during_training() -> None:
     assert {"diversity/discriminator_bonus", "diversity/readout_nats", "diversity/z_share_chance"} <= logged.keys()
     with pytest.raises(ValueError, match="eval_freq"):
         HeldOutDiversityCallback(PointReach(), eval_freq=0)
+
+
+def test_callback_without_eval_env_measures_on_a_fresh_copy_of_the_monitored_training_env() -> None:
+    """As in RL Zoo (and the sac_sbd.yml recipe): the training env is a registered env inside a Monitor."""
+    model = SACSBD("MlpPolicy", Monitor(gym.make("Pendulum-v1")), batch_size=32, seed=0, gradient_steps=1)
+    callback = HeldOutDiversityCallback(eval_freq=100, n_latents=2, n_starts=2, n_fit_episodes=5, readout_iterations=20)
+    model.learn(120, callback=callback)
+    assert callback.last is not None and np.isfinite(callback.last.readout_nats)
+    assert callback.eval_env is not None and callback.eval_env.spec.id == "Pendulum-v1"
+    assert not isinstance(callback.eval_env, Monitor)
