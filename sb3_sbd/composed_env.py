@@ -31,7 +31,9 @@ def compose(env_id: str, wrapper: Callable[[gym.Env], gym.Env], env_kwargs: Mapp
     return wrapper(Monitor(gym.make(env_id, **dict(env_kwargs or {}))))
 
 
-def make_composed_env(task: str, method: str, policy: FrozenMetaPolicy | None = None) -> gym.Env:
+def make_composed_env(
+    task: str, method: str, policy: FrozenMetaPolicy | None = None, render_mode: str | None = None
+) -> gym.Env:
     """
     The composed env of a task and modular method from the package's yml entry (``hyperparams/ppo.yml`` for
     Modular-SBD, ``ppo_modular.yml`` for Modular).
@@ -39,6 +41,7 @@ def make_composed_env(task: str, method: str, policy: FrozenMetaPolicy | None = 
     :param task: one of the paper's tasks, e.g. ``"JacoBarMoving-v0"``
     :param method: ``"modular-sbd"`` or ``"modular"``
     :param policy: a meta policy to check the env against (see :func:`check_fits`); None: nothing is checked
+    :param render_mode: the task env's render mode (None: the entry's env kwargs as they are)
     :raises FileNotFoundError: when the entry's primitives are neither shipped nor on disk (the message says how
         to make them)
     :raises ValueError: for a task or method not of the paper's modular ones, or a policy that does not fit
@@ -53,7 +56,10 @@ def make_composed_env(task: str, method: str, policy: FrozenMetaPolicy | None = 
     wrapper = get_wrapper_class(entry)
     if wrapper is None:
         raise ValueError(f"The yml entry of {method} on {task} has no env_wrapper")
-    env = compose(task, wrapper, entry.get("env_kwargs"))
+    env_kwargs = dict(entry.get("env_kwargs") or {})
+    if render_mode is not None:
+        env_kwargs["render_mode"] = render_mode
+    env = compose(task, wrapper, env_kwargs)
     if policy is not None:
         check_fits(policy, env, primitive_checksums(hierarchical_kwargs(entry)["primitives"]))
     return env

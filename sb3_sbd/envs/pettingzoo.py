@@ -319,23 +319,10 @@ def composed_parallel_env(
     :raises FileNotFoundError: when the entry's primitives are neither shipped nor on disk
     :raises ValueError: for a task or method that is not one of the paper's modular ones
     """
-    from rl_zoo3.utils import get_wrapper_class
-
-    from sb3_sbd.composed_env import compose
-    from sb3_sbd.methods import hyperparams, missing_primitives, missing_primitives_message
-    from sb3_sbd.shipped_meta import meta_key
+    from sb3_sbd.composed_env import make_composed_env
 
     _check_observation(observation)
-    meta_key(task, method)  # a modular method and a task of the paper
-    missing = missing_primitives(method, task)
-    if missing:
-        raise FileNotFoundError(missing_primitives_message(method, task, missing))
-    entry = hyperparams(method, task)
-    wrapper = get_wrapper_class(entry)
-    if wrapper is None:
-        raise ValueError(f"The yml entry of {method} on {task} has no env_wrapper")
-    env_kwargs = {**(entry.get("env_kwargs") or {}), "render_mode": render_mode}
-    return ComposedParallelEnv(compose(task, wrapper, env_kwargs), observation)
+    return ComposedParallelEnv(make_composed_env(task, method, render_mode=render_mode), observation)
 
 
 __all__ = ["ComposedParallelEnv", "TaskParallelEnv", "composed_parallel_env", "parallel_env"]
