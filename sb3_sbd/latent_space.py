@@ -36,13 +36,13 @@ def check_conditionable(observation_space: spaces.Space) -> spaces.Box:
 
 def latent_observation_space(observation_space: spaces.Space, latent_dim: int) -> spaces.Box:
     """
-    The observation space with ``latent_dim`` unbounded entries appended (the behavior embedding z).
+    The observation space with ``latent_dim`` unbounded entries appended (the behavior embedding z), as float32.
 
     :param observation_space: a flat Box observation space
-    :param latent_dim: size of z
+    :param latent_dim: size of z; 0 (a primitive without z) gives the observation space itself, as float32
     """
-    if not isinstance(latent_dim, (int, np.integer)) or latent_dim < 1:
-        raise ValueError(f"latent_dim must be a positive integer, got {latent_dim!r}")
+    if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or latent_dim < 0:
+        raise ValueError(f"latent_dim must be an integer >= 0, got {latent_dim!r}")
     box = check_conditionable(observation_space)
     inf = np.full(latent_dim, np.inf, dtype=np.float32)
     return spaces.Box(
@@ -83,9 +83,10 @@ def split_latent(observations: Array, latent_dim: int) -> tuple[Array, Array]:
     The env observation and z of observations that end with z (NumPy arrays or torch tensors, any batch shape).
 
     :param observations: shape (..., obs_dim + latent_dim)
-    :param latent_dim: size of z
+    :param latent_dim: size of z (0: the observations and an empty z)
     """
-    return observations[..., :-latent_dim], observations[..., -latent_dim:]
+    obs_dim = observations.shape[-1] - latent_dim  # not [..., :-latent_dim], which is empty for latent_dim 0
+    return observations[..., :obs_dim], observations[..., obs_dim:]
 
 
 def agent_latent(agent: int, agent_latent_dim: int) -> slice:

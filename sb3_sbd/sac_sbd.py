@@ -65,9 +65,9 @@ def check_sbd_arguments(
 
     :raises ValueError: for the first argument out of its range
     """
-    if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or not 1 <= latent_dim <= MAX_LATENT_DIM:
+    if not isinstance(latent_dim, (int, np.integer)) or isinstance(latent_dim, bool) or not 0 <= latent_dim <= MAX_LATENT_DIM:
         raise ValueError(
-            f"latent_dim must be a positive integer and at most {MAX_LATENT_DIM} (the paper's is 5), got {latent_dim!r}"
+            f"latent_dim must be an integer in [0, {MAX_LATENT_DIM}] (the paper's is 5; 0: no z), got {latent_dim!r}"
         )
     if bonus_mode not in ("collection", "relabel"):
         raise ValueError(f"bonus_mode must be 'collection' or 'relabel', got {bonus_mode!r}")
@@ -75,6 +75,11 @@ def check_sbd_arguments(
         raise ValueError(f"bonus_on must be 'state' (s_t, the reference) or 'next_state' (s'), got {bonus_on!r}")
     if not is_real(diversity_coef) or not np.isfinite(diversity_coef) or diversity_coef < 0:
         raise ValueError(f"diversity_coef must be a finite number >= 0, got {diversity_coef!r}")
+    if latent_dim == 0 and diversity_coef != 0:
+        raise ValueError(
+            f"latent_dim 0 is a primitive without a behavior embedding z, so without discriminator and diversity bonus; "
+            f"diversity_coef must be 0 with it, got {diversity_coef!r} (SACSBD's default is 0.1: pass diversity_coef=0)"
+        )
     if not is_real(discriminator_gradient_steps) or not 0 < discriminator_gradient_steps <= 1:
         raise ValueError(
             "discriminator_gradient_steps must be in (0, 1]: the discriminator trains inside the actor's update, at "
@@ -153,7 +158,8 @@ class SACSBD(SAC):
     actor and critics read (``LatentVecEnv``). A discriminator q_phi(z | s) learns on replay batches to recover z
     from the state, and the reward gets the diversity bonus ``diversity_coef * (log q_phi(z | s_t) - log p(z))``
     so that different z give distinguishable variants of the skill. ``diversity_coef=0`` is plain
-    latent-conditioned SAC (the primitives of the paper's Modular baseline).
+    latent-conditioned SAC; ``latent_dim=0`` (with ``diversity_coef=0``) is SAC without z and without discriminator,
+    as the reference trains the primitives of the paper's Modular baseline (``--diayn False``).
 
     Trained as the paper's reference implementation trains it (docs/sac_sbd.md lists each choice):
 
@@ -179,7 +185,9 @@ class SACSBD(SAC):
 
     :param policy: the policy model (``"MlpPolicy"`` or a subclass of ``SACSBDPolicy``)
     :param env: the environment (flat Box observations, Box actions)
-    :param latent_dim: size of the behavior embedding z (the paper: 5)
+    :param latent_dim: size of the behavior embedding z (the paper: 5); 0: no z, no discriminator, no bonus (the
+        reference's Modular primitives), which needs ``diversity_coef=0`` and makes the discriminator's arguments
+        (``bonus_mode``, ``bonus_on``, ``discriminator_gradient_steps``, ``discriminator_loss_weight``) unused
     :param diversity_coef: lambda_2, the weight of the diversity bonus (the paper: 0.01 for pick, 0.1 elsewhere)
     :param bonus_mode: ``"collection"`` or ``"relabel"``, see above
     :param bonus_on: the state the discriminator reads, for the bonus and for its training: ``"state"`` (s_t, the one
@@ -204,7 +212,7 @@ class SACSBD(SAC):
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": SACSBDPolicy}
     policy: SACSBDPolicy
-    discriminator: Discriminator
+    discriminator: Discriminator | None  # None with latent_dim 0
     replay_buffer: ReplayBuffer | None
 
     def __init__(
@@ -532,7 +540,8 @@ class SACSBD(SAC):
         losses, log_qs, latents = [], [], []  # log_qs, latents: of the discriminator's batches
         for gradient_step in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
-            step_losses, discriminated = step(replay_data, self._discriminator_due())
+            # without z (latent_dim 0) there is no discriminator to train
+            step_losses, discriminated = step(replay_data, self.discriminator is not None and self._discriminator_due())
             losses.append(step_losses)
             if discriminated is not None:
                 log_qs.append(discriminated[0])
@@ -559,7 +568,7 @@ class SACSBD(SAC):
             self.logger.record("train/discriminator_loss", -log_likelihood)
             self.logger.record("train/discriminator_log_likelihood", log_likelihood)
             # the bonus of each batch under the discriminator before that batch's update
-            bonus = log_q - self.discriminator.clamped_prior_log_prob(th.cat(latents))
+            bonus = log_q - self.policy.require_discriminator().clamped_prior_log_prob(th.cat(latents))
             self.logger.record("train/diversity_bonus", self.diversity_coef * bonus.mean().item())
 
     def _check_losses(self, **losses: float) -> None:
@@ -617,7 +626,7 @@ class SACSBD(SAC):
             else (replay_data.next_observations, next_observations)
         )
         states, z = self.policy.discriminator_inputs(raw, normalized)
-        return self.discriminator.clamped_log_prob(states, z), z
+        return self.policy.require_discriminator().clamped_log_prob(states, z), z
 
     def _gradient_step(
         self, replay_data: ReplayBufferSamples, train_discriminator: bool
@@ -769,12 +778,20 @@ class SACSBD(SAC):
           policy resets its hidden state). To keep one z for a whole run, pass ``state=z`` and no ``episode_start``.
         - an observation that already ends with z (as the training env emits it): used as it is.
 
+        A model without z (``latent_dim=0``) returns an empty z (shape (0,) or (n_envs, 0)) and refuses a non-empty
+        ``state``.
+
         :param observation: the input observation
         :param state: z, shape (latent_dim,) for one observation or (n_envs, latent_dim)
         :param episode_start: which envs start an episode (they get a new z)
         :param deterministic: whether to return the mean action
         :return: the action and the z used (pass it back as ``state``)
         """
+        if self.latent_dim == 0 and state is not None and np.size(state) != 0:
+            raise ValueError(
+                f"This model has latent_dim 0 (no behavior embedding z) but predict() got a state (z) of shape "
+                f"{np.shape(state)}; leave state out"
+            )
         obs = np.asarray(observation, dtype=np.float32)
         obs_dim = self.observation_space.shape[0]  # type: ignore[index]
         if obs.shape[-1:] == (obs_dim + self.latent_dim,) and obs.ndim in (1, 2):

@@ -207,6 +207,8 @@ class JointSBD(SACSBD):
             self._setup_model()
 
     def _setup_model(self) -> None:
+        if self.latent_dim == 0:
+            raise ValueError("JointSBD's meta policy outputs the behavior embedding z, so latent_dim must be >= 1, got 0")
         self.meta = self._make_meta()
         self.meta_controller = MetaController(self.meta, self.skill_interval)
         super()._setup_model()

@@ -129,6 +129,8 @@ def test_marl_sbd_actor_reads_own_z_and_discriminators_are_per_agent() -> None:
     assert th.allclose(disc.log_prob(states, z), expected)
     with pytest.raises(ValueError, match="must be n_agents"):
         SACSBD(MARLSBDPolicy, TOY, latent_dim=5, policy_kwargs={"agents": TOY})
+    with pytest.raises(ValueError, match=r"latent_dim must be >= 1, got 0; a policy without z is MARLPolicy"):
+        SACSBD(MARLSBDPolicy, TOY, latent_dim=0, diversity_coef=0.0, policy_kwargs={"agents": TOY})
 
 
 # ---------------------------------------------------------------------------------------------------------- joint
@@ -155,6 +157,11 @@ def joint(policy: str = "MlpPolicy", latent_dim: int = 2, env=None, **kwargs) ->
         "meta_kwargs": {"n_steps": 7, "batch_size": 7},
     }
     return JointSBD(policy, env or TOY, latent_dim=latent_dim, policy_kwargs=policy_kwargs, seed=0, **{**defaults, **kwargs})
+
+
+def test_joint_needs_a_z_for_its_meta_policy_to_choose():
+    with pytest.raises(ValueError, match="JointSBD's meta policy outputs the behavior embedding z"):
+        joint(latent_dim=0, diversity_coef=0.0)
 
 
 @pytest.mark.parametrize(("policy", "latent_dim"), [("MlpPolicy", 2), ("MARLSBDPolicy", 4)])

@@ -43,7 +43,15 @@ def parameters(model: SACSBD) -> list[th.Tensor]:
     return [tensor.detach().clone() for tensor in tensors]
 
 
-@pytest.mark.parametrize("kwargs", [{}, {"bonus_on": "next_state", "discriminator_gradient_steps": 0.5}, {"ent_coef": 0.1}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {"bonus_on": "next_state", "discriminator_gradient_steps": 0.5},
+        {"ent_coef": 0.1},
+        {"latent_dim": 0, "diversity_coef": 0.0},  # no z, no discriminator
+    ],
+)
 def test_gradient_step_equals_reference(kwargs, monkeypatch) -> None:
     model, reference = trained_model(**kwargs), trained_model(**kwargs)
     start = parameters(model)
@@ -63,6 +71,7 @@ def test_gradient_step_equals_reference(kwargs, monkeypatch) -> None:
     assert records[0].keys() == records[1].keys()
     for key in records[0]:
         assert records[0][key] == pytest.approx(records[1][key], rel=1e-4, abs=1e-5), key
+    assert ("train/discriminator_loss" in records[0]) is (model.latent_dim > 0)
     # the step moved the parameters: the comparison is not of two untouched copies
     assert not all(th.equal(a, b) for a, b in zip(parameters(model), start, strict=True))
 

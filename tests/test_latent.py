@@ -76,7 +76,7 @@ def test_z_statistics_follow_standard_normal():
     assert abs(zs.std() - 1.0) < 0.05
 
 
-@pytest.mark.parametrize("latent_dim", [0, -2, 2.5, "5"])
+@pytest.mark.parametrize("latent_dim", [-2, 2.5, "5", True])
 def test_bad_latent_dim(latent_dim):
     with pytest.raises(ValueError, match="latent_dim"):
         latent_observation_space(spaces.Box(-1, 1, (3,)), latent_dim)
@@ -99,6 +99,20 @@ def test_append_and_split_are_inverse_for_numpy_and_torch():
         state, latent = split_latent(batch, 2)
         np.testing.assert_array_equal(np.asarray(state), obs)
         np.testing.assert_array_equal(np.asarray(latent), z)
+
+
+def test_no_latent_leaves_observations_as_they_are():
+    box = spaces.Box(-2.0, 3.0, (3,), dtype=np.float64)
+    space = latent_observation_space(box, 0)
+    assert space.shape == (3,) and space.dtype == np.float32
+    np.testing.assert_array_equal(space.low, box.low)
+    np.testing.assert_array_equal(space.high, box.high)
+    obs = np.arange(6, dtype=np.float32).reshape(2, 3)
+    joined = append_latent(obs, np.zeros((2, 0)))
+    np.testing.assert_array_equal(joined, obs)
+    state, latent = split_latent(joined, 0)
+    np.testing.assert_array_equal(state, obs)
+    assert latent.shape == (2, 0)
 
 
 def test_agent_latent_is_each_agents_block():

@@ -131,10 +131,41 @@ def test_default_networks_are_the_reference_codes():
     assert [m.out_features for m in custom.actor.latent_pi if hasattr(m, "out_features")] == [32, 32]
 
 
-@pytest.mark.parametrize("latent_dim", [0, -1, 1.5, True])
+@pytest.mark.parametrize("latent_dim", [-1, 1.5, True, 1025])
 def test_bad_latent_dim(latent_dim):
     with pytest.raises(ValueError, match="latent_dim"):
         SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=latent_dim)
+
+
+def test_learn_without_z():
+    model = SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=0, diversity_coef=0.0, **TINY)
+    assert model.observation_space.shape == model.policy.observation_space.shape == model.replay_buffer.obs_shape == (3,)
+    assert model.actor.latent_pi[0].in_features == 3 and model.critic.qf0[0].in_features == 3 + 1
+    assert model.discriminator is None and model.policy.discriminator is None
+    assert len(model.actor.optimizer.param_groups) == 1, "no discriminator parameters in the actor's optimizer"
+    assert model.replay_buffer.bonus_fn is None
+    heads = th.cat([model.actor.mu.weight.flatten(), model.actor.log_std.weight.flatten()])
+    assert heads.abs().max() <= 1e-3, "the actor's heads start near zero, as with z"
+    model.learn(200)
+    assert model.num_timesteps == 200 and model.policy.obs_normalizer.count.item() > 1
+    logged = model.logger.name_to_value
+    assert np.isfinite(logged["train/actor_loss"]) and np.isfinite(logged["train/critic_loss"])
+    assert not [key for key in logged if "discriminator" in key or "diversity" in key]
+    action, z = model.predict(np.zeros(3, dtype=np.float32), deterministic=True)
+    assert action.shape == (1,) and z.shape == (0,)
+    actions, z = model.predict(np.zeros((4, 3), dtype=np.float32), state=z, episode_start=np.ones(4, dtype=bool))
+    assert actions.shape == (4, 1) and z.shape == (4, 0)
+    with pytest.raises(ValueError, match=r"latent_dim 0.*state"):
+        model.predict(np.zeros(3, dtype=np.float32), state=np.zeros(5))
+    with pytest.raises(ValueError, match="no discriminator"):
+        model.policy.diversity_bonus(th.zeros(2, 3), 0.1)
+
+
+def test_no_z_refuses_a_diversity_bonus_and_discriminator_settings():
+    with pytest.raises(ValueError, match=r"latent_dim 0 .*diversity_coef must be 0"):
+        SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=0)  # the default diversity 0.1
+    with pytest.raises(ValueError, match="discriminator_obs_indices and discriminator_weight_decay"):
+        SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=0, diversity_coef=0.0, policy_kwargs={"discriminator_obs_indices": [0]})
 
 
 def test_contradicting_latent_dim_in_policy_kwargs():

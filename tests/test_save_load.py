@@ -54,6 +54,32 @@ def test_round_trip(tmp_path, bonus_mode):
     assert loaded.num_timesteps == 310
 
 
+def test_round_trip_without_z(tmp_path):
+    model = SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=0, diversity_coef=0.0, **TINY)
+    model.learn(250)
+    model.save(tmp_path / "model.zip")
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    loaded = SACSBD.load(tmp_path / "model.zip", env=gym.make("Pendulum-v1"))
+
+    assert (loaded.latent_dim, loaded.diversity_coef, loaded.discriminator) == (0, 0.0, None)
+    assert loaded.timeout_as_terminal is True and loaded.policy.obs_normalizer.count.item() > 1
+    assert_state_dicts_equal(model.policy.state_dict(), loaded.policy.state_dict())
+    for name in ("actor", "critic"):
+        original, restored = getattr(model, name).optimizer.state_dict(), getattr(loaded, name).optimizer.state_dict()
+        assert original["state"] and len(original["param_groups"]) == 1
+        assert_state_dicts_equal(original, restored)
+    obs = np.random.default_rng(0).standard_normal((10, 3)).astype(np.float32)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+    loaded.load_replay_buffer(tmp_path / "buffer.pkl")
+    assert loaded.replay_buffer.obs_shape == (3,) and loaded.replay_buffer.bonus_fn is None
+    loaded.learn(60, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 310
+    with pytest.raises(ValueError, match="latent_dim 0"):
+        SACSBD.load(tmp_path / "model.zip", latent_dim=5)
+    with pytest.raises(ValueError, match="diversity_coef must be 0"):
+        SACSBD.load(tmp_path / "model.zip", diversity_coef=0.1)
+
+
 @pytest.mark.parametrize("bonus_mode", ["collection", "relabel"])
 def test_replay_buffer_round_trip(tmp_path, bonus_mode):
     model = SACSBD("MlpPolicy", "Pendulum-v1", bonus_mode=bonus_mode, diversity_coef=0.5, **TINY).learn(120)

@@ -263,6 +263,11 @@ class MARLSBDPolicy(MARLPolicy, SACSBDPolicy):
         **kwargs: Any,
     ) -> None:
         layout = resolve_agents(agents)
+        if latent_dim < 1:
+            raise ValueError(
+                f"MARLSBDPolicy gives each agent its own z_i, so latent_dim must be >= 1, got {latent_dim}; a policy "
+                "without z is MARLPolicy"
+            )
         if latent_dim % len(layout) != 0:
             raise ValueError(f"latent_dim={latent_dim} must be n_agents ({len(layout)}) x the size of each agent's z")
         super().__init__(observation_space, action_space, lr_schedule, agents=layout, latent_dim=latent_dim, **kwargs)

@@ -70,6 +70,9 @@ class SACSBDPolicy(SACPolicy):
     ``observation_space`` is the environment's own (without z); ``self.observation_space`` is the one the networks
     read, with ``latent_dim`` entries appended.
 
+    ``latent_dim=0`` is a policy without z (the reference's ``--diayn False``, the Modular baseline's primitives):
+    actor and critics read the observation alone, and there is no discriminator (``discriminator`` is None).
+
     With ``normalize_observations`` (the reference's default), every network reads its input normalised by the
     running statistics of ``obs_normalizer`` (:class:`ObservationNormalizer`, over the observation with z): the
     actor and the critics (s, z), the discriminator s (its target is the raw z). ``predict`` and ``forward``
@@ -80,9 +83,9 @@ class SACSBDPolicy(SACPolicy):
     :param observation_space: the environment's observation space (a flat Box)
     :param action_space: action space
     :param lr_schedule: learning rate schedule (the discriminator uses it too)
-    :param latent_dim: size of the behavior embedding z
+    :param latent_dim: size of the behavior embedding z (0: none, and no discriminator)
     :param net_arch: actor and critic layers; default the reference code's ``{"pi": [64, 64], "qf": [64, 64]}``
-    :param discriminator_arch: hidden layers of q_phi (the paper: ``[64, 64]``)
+    :param discriminator_arch: hidden layers of q_phi (the paper: ``[64, 64]``; unused with ``latent_dim=0``)
     :param normalize_observations: normalise the inputs of every network with running statistics
     :param normalizer_kwargs: arguments of :class:`ObservationNormalizer` (``obs_clip`` 200, ``normalized_clip`` 5,
         ``std_floor`` 1e-2, the reference's)
@@ -100,7 +103,7 @@ class SACSBDPolicy(SACPolicy):
     :param kwargs: passed on to SB3's ``SACPolicy``
     """
 
-    discriminator: Discriminator
+    discriminator: Discriminator | None
     obs_normalizer: ObservationNormalizer | None
 
     def __init__(
@@ -135,6 +138,11 @@ class SACSBDPolicy(SACPolicy):
         if not isinstance(discriminator_weight_decay, (int, float)) or not 0 <= discriminator_weight_decay < np.inf:
             raise ValueError(f"discriminator_weight_decay must be a finite number >= 0, got {discriminator_weight_decay!r}")
         self.discriminator_weight_decay = float(discriminator_weight_decay)
+        if latent_dim == 0 and (self.discriminator_obs_indices is not None or self.discriminator_weight_decay != 0):
+            raise ValueError(
+                "discriminator_obs_indices and discriminator_weight_decay set a discriminator, which a policy of "
+                "latent_dim 0 (no behavior embedding z) does not have; leave them out"
+            )
         super().__init__(
             latent_observation_space(observation_space, latent_dim),
             action_space,
@@ -154,20 +162,23 @@ class SACSBDPolicy(SACPolicy):
         super()._build(lr_schedule)
         size = self.observation_space.shape[0]  # type: ignore[index]
         self.obs_normalizer = ObservationNormalizer(size, **self.normalizer_kwargs) if self.normalize_observations else None
-        self.discriminator = self.make_discriminator().to(self.device)
+        # without z (latent_dim 0) there is nothing to discriminate: no q_phi, no parameters for it to train
+        self.discriminator = self.make_discriminator().to(self.device) if self.latent_dim > 0 else None
         if self.near_zero_output_init:
             actors = [module for module in self.actor.modules() if isinstance(module, Actor)]  # MARL: one per agent
             heads = [layer for actor in actors for layer in (actor.mu, actor.log_std)]
-            heads += [module.head for module in self.discriminator.modules() if isinstance(module, Discriminator)]
+            if self.discriminator is not None:
+                heads += [module.head for module in self.discriminator.modules() if isinstance(module, Discriminator)]
             with th.no_grad():
                 for layer in heads:
                     if isinstance(layer, nn.Linear):  # gSDE's log_std is a parameter, not a layer
                         layer.weight.uniform_(-OUTPUT_INIT_BOUND, OUTPUT_INIT_BOUND)
                         layer.bias.uniform_(-OUTPUT_INIT_BOUND, OUTPUT_INIT_BOUND)
         # As the reference's, the discriminator is a part of the actor's optimizer (its loss joins the actor's).
-        self.actor.optimizer.add_param_group(
-            {"params": list(self.discriminator.parameters()), "weight_decay": self.discriminator_weight_decay}
-        )
+        if self.discriminator is not None:
+            self.actor.optimizer.add_param_group(
+                {"params": list(self.discriminator.parameters()), "weight_decay": self.discriminator_weight_decay}
+            )
         if not {"fused", "foreach"} & self.optimizer_kwargs.keys():
             use_fused_adam(self.actor.optimizer)
             use_fused_adam(self.critic.optimizer)
@@ -201,7 +212,9 @@ class SACSBDPolicy(SACPolicy):
 
         :param observations: raw observations with z appended
         :param normalized: ``normalize(observations)`` when the caller has it already
+        :raises ValueError: for a policy without z (``latent_dim=0``), which has no discriminator
         """
+        self.require_discriminator()
         if normalized is None:
             normalized = self.normalize(observations)
         states = split_latent(normalized, self.latent_dim)[0]
@@ -215,12 +228,26 @@ class SACSBDPolicy(SACPolicy):
 
         :param observations: raw observations with z appended, shape (n, obs_dim + latent_dim)
         :param coef: the diversity coefficient lambda_2
+        :raises ValueError: for a policy without z (``latent_dim=0``), which has no discriminator
         """
-        return coef * self.discriminator.bonus(*self.discriminator_inputs(observations))
+        return coef * self.require_discriminator().bonus(*self.discriminator_inputs(observations))
+
+    def require_discriminator(self) -> Discriminator:
+        """
+        The discriminator q_phi.
+
+        :raises ValueError: for a policy without z (``latent_dim=0``), which has none
+        """
+        if self.discriminator is None:
+            raise ValueError(
+                "This policy has latent_dim 0: no behavior embedding z, so no discriminator q_phi(z | s) and no "
+                "diversity bonus"
+            )
+        return self.discriminator
 
     def set_training_mode(self, mode: bool) -> None:
         super().set_training_mode(mode)
-        if self.discriminator.training != mode:  # predict() calls this at every env step
+        if self.discriminator is not None and self.discriminator.training != mode:  # predict() calls this every step
             self.discriminator.train(mode)
 
 
