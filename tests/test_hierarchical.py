@@ -257,6 +257,29 @@ def test_mismatched_primitives_are_refused() -> None:
         HierarchicalSkillEnv(TwoPointReach(), {"a": [good], "b": [good]}, skill_interval=0)
 
 
+def test_modular_composes_primitives_without_z_and_modular_sbd_refuses_them(tmp_path) -> None:
+    recorder = Recorder(TwoPointReach())
+    without_z = constant_primitive([0.5, -0.25], latent_dim=0)
+    without_z.save(tmp_path / "still.npz")
+    # Modular: z-free and z-conditioned primitives mixed (the latter get z = 0)
+    primitives = {"a": [tmp_path / "still.npz", reach_primitive()], "b": [constant_primitive([0.1, 0.2])]}
+    env = HierarchicalSkillEnv(recorder, primitives, behavior=False)
+    assert env.latent_dim == 0 and env.skills[0][0].latent_dim == 0 and env.skill_names[0][0] == "still"
+    assert env.action_space == spaces.MultiDiscrete([2, 1])
+    env.reset(seed=0)
+    _, reward, *_, info = env.step(np.array([0, 0]))
+    np.testing.assert_allclose(recorder.actions[-1], [0.1, 0.2, 0.5, -0.25], rtol=1e-6)  # b's indices, then a's
+    assert np.isfinite(reward) and "z" not in info
+    env.step(np.array([1, 0]))
+    assert not np.allclose(recorder.actions[-1][2:4], [0.5, -0.25]), "skill 1 of a acts now"
+    with pytest.raises(
+        ValueError,
+        match=r"Agent 'a', skill 0 \(still\): the primitive was trained without a behavior embedding z \(latent_dim 0\); "
+        r"Modular-SBD \(behavior=True\) needs primitives that take z",
+    ):
+        HierarchicalSkillEnv(TwoPointReach(), primitives)
+
+
 def test_flat_hybrid_action() -> None:
     recorder = Recorder(TwoPointReach())
     w_z = np.eye(2)

@@ -69,6 +69,26 @@ def test_bad_inputs(model, tmp_path):
         FrozenPrimitive(primitive.weights, primitive.observation_space, primitive.action_space, latent_dim=4)
 
 
+def test_primitive_without_z_acts_as_its_model(model, tmp_path):
+    free = SACSBD("MlpPolicy", "Pendulum-v1", latent_dim=0, diversity_coef=0.0, learning_starts=50, batch_size=32, seed=0)
+    free.learn(120)
+    path = _save(free, tmp_path)
+    FrozenPrimitive.load(path).save(tmp_path / "p.npz")
+    obs = np.random.default_rng(0).standard_normal((16, 3)).astype(np.float32)
+    expected, _ = free.predict(obs, deterministic=True)
+    for primitive in (FrozenPrimitive.from_model(free), FrozenPrimitive.load(path), FrozenPrimitive.load(tmp_path / "p.npz")):
+        assert primitive.latent_dim == 0 and primitive.discriminator is None
+        np.testing.assert_allclose(primitive.act(obs), expected, rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(primitive.act(obs[0]), expected[0], rtol=1e-5, atol=1e-5)
+        np.testing.assert_array_equal(primitive.act(obs, np.zeros((16, 0))), primitive.act(obs))  # an empty z
+        with pytest.raises(ValueError, match=r"latent_dim 0: it was trained without z .*call act\(obs\)"):
+            primitive.act(obs[0], np.zeros(5))
+        with pytest.raises(ValueError, match="without z, so without a discriminator"):
+            primitive.discriminator_log_prob(obs, np.zeros((16, 0)))
+    with pytest.raises(ValueError, match=r"act\(\) needs z: .*size 5"):
+        FrozenPrimitive.from_model(model).act(obs)
+
+
 def test_discriminator_travels_with_the_primitive(model, tmp_path):
     import torch as th
 

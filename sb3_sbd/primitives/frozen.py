@@ -69,12 +69,13 @@ class FrozenPrimitive:
     because composition calls it every env step for every agent. Critics and optimizers are left behind (a frozen primitive is
     actor weights and normalisation statistics); the discriminator's weights may travel along for analysis
     (:meth:`discriminator_log_prob`). A primitive trained with input normalisation carries its statistics
-    (``normalization``) and normalises its inputs as the trained policy did.
+    (``normalization``) and normalises its inputs as the trained policy did. A primitive trained without z
+    (``latent_dim`` 0, the reference's Modular primitives) acts on the observation alone: ``act(obs)``.
 
     :param weights: ``[(W, b), ...]`` of the hidden layers then the mean layer, ``W`` of shape (out, in)
     :param observation_space: the environment observation space the primitive was trained on (without z)
     :param action_space: its action space
-    :param latent_dim: size of the behavior embedding z
+    :param latent_dim: size of the behavior embedding z (0: none, and no discriminator)
     :param activation: name of the hidden activation (``"ReLU"`` or ``"Tanh"``)
     :param metadata: free-form facts about the primitive (env id, diversity coefficient, ...)
     :param discriminator: ``[(W, b), ...]`` of the discriminator's hidden layers then its head, or None
@@ -104,9 +105,11 @@ class FrozenPrimitive:
                 f"{source}its action space bounds must be finite (the actor's tanh output is scaled to "
                 f"them), got {action_space}"
             )
-        check_count(latent_dim, "latent_dim", source, maximum=MAX_LATENT_DIM)
+        check_count(latent_dim, "latent_dim", source, minimum=0, maximum=MAX_LATENT_DIM)
         obs_dim, act_dim = observation_space.shape[0], action_space.shape[0]
         self.weights = _checked_layers(weights, "actor", source)
+        if latent_dim == 0 and discriminator:
+            raise ValueError(f"{source}a primitive of latent_dim 0 has no z, so no discriminator; got discriminator weights")
         self.discriminator = _checked_layers(discriminator, "discriminator", source) if discriminator else None
         in_dim = self.weights[0][0].shape[1]
         if in_dim != obs_dim + latent_dim or self.weights[-1][0].shape[0] != act_dim:
@@ -152,15 +155,25 @@ class FrozenPrimitive:
     def action_dim(self) -> int:
         return int(self.action_space.shape[0])
 
-    def act(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
+    def act(self, obs: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """
         Deterministic action for observation(s) and behavior embedding(s).
 
         :param obs: shape (obs_dim,) or (n, obs_dim), the environment observation without z
-        :param z: shape (latent_dim,) or (n, latent_dim)
+        :param z: shape (latent_dim,) or (n, latent_dim); None (or an empty z) for a primitive of latent_dim 0
         :return: action(s) in the action space's bounds, shape (action_dim,) or (n, action_dim)
+        :raises ValueError: for shapes that do not fit, a missing z, or a non-empty z given to a primitive without z
         """
+        if z is None:
+            if self.latent_dim != 0:
+                raise ValueError(f"act() needs z: this primitive takes a behavior embedding of size {self.latent_dim}")
+            z = np.zeros((*np.shape(obs)[:-1], 0))
         obs_shape, z_shape = np.shape(obs), np.shape(z)
+        if self.latent_dim == 0 and np.size(z) != 0:
+            raise ValueError(
+                f"act() got z of shape {z_shape}, but this primitive has latent_dim 0: it was trained without z "
+                "(the Modular baseline's); call act(obs)"
+            )
         if (
             obs_shape[-1:] != (self.obs_dim,)
             or z_shape[-1:] != (self.latent_dim,)
@@ -172,7 +185,7 @@ class FrozenPrimitive:
                 f"act() got obs of shape {obs_shape} and z of shape {z_shape}; expected ({self.obs_dim},) and "
                 f"({self.latent_dim},), or (n, {self.obs_dim}) and (n, {self.latent_dim})"
             )
-        x = append_latent(obs, z, np.float64)
+        x = append_latent(obs, z, np.float64) if self.latent_dim else np.asarray(obs, dtype=np.float64)
         if self.normalization is not None:
             x = self.normalization(x)
         for w, b in self.weights[:-1]:
@@ -183,6 +196,8 @@ class FrozenPrimitive:
 
     def discriminator_log_prob(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
         """log q_phi(z | s) of the shipped discriminator, summed over z (its layers in NumPy, then the policy's density)."""
+        if self.latent_dim == 0:
+            raise ValueError("This primitive has latent_dim 0: it was trained without z, so without a discriminator")
         if self.discriminator is None:
             raise ValueError("This primitive was frozen without its discriminator")
         x = np.asarray(obs, dtype=np.float64)
@@ -271,7 +286,7 @@ class FrozenPrimitive:
         if _is_true(data.get("use_sde")) or _is_true(policy_kwargs.get("use_sde")):
             raise ValueError(f"{path}: frozen primitives do not support gSDE actors (use_sde=True)")
         latent_dim = data["latent_dim"]
-        check_count(latent_dim, "its latent_dim", f"{path}: ", maximum=MAX_LATENT_DIM)
+        check_count(latent_dim, "its latent_dim", f"{path}: ", minimum=0, maximum=MAX_LATENT_DIM)
         info = {"diversity_coef": data["diversity_coef"], "num_timesteps": data.get("num_timesteps"), "source": str(path)}
         if policy_kwargs.get("discriminator_obs_indices") is not None:
             info["discriminator_obs_indices"] = policy_kwargs["discriminator_obs_indices"]

@@ -36,8 +36,9 @@ class HierarchicalSkillEnv(gym.Wrapper):
 
     - Action space: ``Dict(skill=MultiDiscrete([m_1, ..., m_N]), z=Box(N, latent_dim))`` with ``behavior=True``
       (Modular-SBD); ``MultiDiscrete([m_1, ..., m_N])`` with ``behavior=False`` (Modular: the primitives get
-      z = 0, the prior's mean). Agents are ordered as in the env's layout. For PPO, wrap the Dict version with
-      :class:`FlatHybridAction`; the MultiDiscrete version goes to PPO as it is.
+      z = 0, the prior's mean, or no z for primitives trained without it, ``latent_dim`` 0). Agents are ordered as
+      in the env's layout. For PPO, wrap the Dict version with :class:`FlatHybridAction`; the MultiDiscrete version
+      goes to PPO as it is.
     - Observation: what the meta policy sees, ``obs[meta_obs_indices]``: by default the env's
       ``meta_obs_indices`` where it defines them (``AntPush-v0``: its first 94 entries, the ants' and the box's
       features without the goal's, as the reference's meta policy), else the full observation. The primitives still
@@ -56,7 +57,8 @@ class HierarchicalSkillEnv(gym.Wrapper):
     :param primitives: skill list per agent name, e.g. ``{"right": [pick, place], "left": [push]}``; every agent of
         the env needs at least one skill
     :param skill_interval: T_low, env steps per meta step (the paper: 1 for Jaco, 5 for Ant)
-    :param behavior: whether the meta policy chooses the behavior embeddings (False: the Modular baseline)
+    :param behavior: whether the meta policy chooses the behavior embeddings (False: the Modular baseline, whose
+        primitives may be trained without z; True needs primitives that take z)
     :param latent_bound: bound of every entry of z in the action space (z is clipped to it); 3 is three standard
         deviations of the prior N(0, I) the primitives were trained with
     :param allow_other_agents: let a primitive act for another agent of the env than the one it was trained for
@@ -162,6 +164,11 @@ class HierarchicalSkillEnv(gym.Wrapper):
         for agent, agent_skills, names in zip(self.agents, self.skills, self.skill_names, strict=True):
             for k, (primitive, name) in enumerate(zip(agent_skills, names, strict=True)):
                 where = f"Agent {agent.name!r}, skill {k} ({name})"
+                if self.behavior and primitive.latent_dim == 0:
+                    raise ValueError(
+                        f"{where}: the primitive was trained without a behavior embedding z (latent_dim 0); "
+                        "Modular-SBD (behavior=True) needs primitives that take z. Use behavior=False (Modular)"
+                    )
                 trained_for = primitive.metadata.get("agent")
                 if trained_for in agent_names and trained_for != agent.name and not self.allow_other_agents:
                     raise ValueError(
