@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -144,8 +145,22 @@ def probe(primitive: FrozenPrimitive, env: gym.Env, seed: int = 0, n_latents: in
     The probe of the shipped manifest and of ``plot_diversity``: ``n_latents`` z drawn with ``seed``, each run from
     the start states of env seeds ``seed + 100``, ``seed + 101``, ... (apart from the evaluation's seeds).
     """
+    check_has_latent(primitive, "probe")
     starts = [seed + 100 + i for i in range(n_starts)]
     return rollouts(primitive, env, sample_latents(n_latents, primitive.latent_dim, seed), starts)
+
+
+def check_has_latent(primitive: FrozenPrimitive, measure: str) -> None:
+    """
+    :param primitive: the primitive a measure of z is asked of
+    :param measure: the measure's name, for the message
+    :raises ValueError: for a primitive trained without z (``latent_dim`` 0), which has no z to measure
+    """
+    if primitive.latent_dim == 0:
+        raise ValueError(
+            f"{measure} measures what the behavior embedding z does, but this primitive has latent_dim 0: it was "
+            "trained without z (the Modular baseline's), so there is no z to measure"
+        )
 
 
 # ---------------------------------------------------------------------------------------------- held-out measures
@@ -418,7 +433,9 @@ def held_out_diversity(
     :param seed: seed of the z draws, the start states (env seeds ``seed + 1000 + k`` for the fit episodes and
         ``seed + 2000 + k`` for the test grid) and the read-out's fit
     :param readout_iterations: gradient steps of the MLP read-out (:func:`fit_readout`)
+    :raises ValueError: for a primitive without z (``latent_dim`` 0) or grids too small to measure
     """
+    check_has_latent(primitive, "held_out_diversity")
     if n_latents < 2 or n_starts < 2 or n_fit_episodes < 5:
         raise ValueError(
             "held_out_diversity needs n_latents >= 2, n_starts >= 2 and n_fit_episodes >= 5, got "
@@ -452,7 +469,9 @@ class HeldOutDiversityCallback(BaseCallback):
     discriminator on fresh episodes of ``eval_env`` and log it: ``diversity/discriminator_bonus`` (a),
     ``diversity/readout_nats`` (b), ``diversity/readout_train_nats``, ``diversity/z_share_<feature>`` (c) with
     ``diversity/z_share_chance``, and ``diversity/success_rate``. SACSBD's ``train/discriminator_log_likelihood`` is
-    the in-sample counterpart of (a): on the replay batches the discriminator trains on.
+    the in-sample counterpart of (a): on the replay batches the discriminator trains on. A model without z
+    (``latent_dim=0``) has nothing to measure: the callback warns once at the start of training and stays idle, so
+    that the default callbacks of ``hyperparams/sac_sbd.yml`` also train such a model.
 
     :param eval_env: an env of the model's task (without z), or None for one made like the training env's first
     :param eval_freq: env steps between measures
@@ -481,6 +500,7 @@ class HeldOutDiversityCallback(BaseCallback):
         self.n_latents, self.n_starts, self.seed = n_latents, n_starts, seed
         self.measure_kwargs = measure_kwargs
         self.last: HeldOutDiversity | None = None
+        self.idle = False  # a model without z: nothing to measure (set at the start of training)
         self._next = eval_freq
 
     def _init_callback(self) -> None:
@@ -488,6 +508,15 @@ class HeldOutDiversityCallback(BaseCallback):
 
         if not isinstance(self.model, SACSBD):
             raise TypeError(f"HeldOutDiversityCallback needs a SACSBD model, got {type(self.model).__name__}")
+        self.idle = self.model.latent_dim == 0
+        if self.idle:
+            warnings.warn(
+                "HeldOutDiversityCallback: the model has latent_dim 0 (no behavior embedding z), so there is no z to "
+                "measure; the callback does nothing",
+                UserWarning,
+                stacklevel=2,
+            )
+            return
         if self.eval_env is None:
             env = self.model.get_env()
             spec = env.get_attr("spec")[0] if env is not None else None
@@ -501,7 +530,7 @@ class HeldOutDiversityCallback(BaseCallback):
         return True
 
     def _on_rollout_start(self) -> None:  # between rollouts: the measure sees the actor that just trained
-        if self.num_timesteps >= self._next:
+        if not self.idle and self.num_timesteps >= self._next:
             self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
             self.measure()
 
@@ -534,6 +563,7 @@ __all__ = [
     "Part",
     "Rollouts",
     "behavior_features",
+    "check_has_latent",
     "fit_readout",
     "held_out_diversity",
     "probe",

@@ -9,7 +9,7 @@ from gymnasium import spaces
 from stable_baselines3.common.monitor import Monitor
 
 from sb3_sbd import SACSBD
-from sb3_sbd.diversity import HeldOutDiversityCallback, fit_readout, held_out_diversity, z_variance_share
+from sb3_sbd.diversity import HeldOutDiversityCallback, fit_readout, held_out_diversity, probe, z_variance_share
 from sb3_sbd.primitives import FrozenPrimitive
 from tests.toy_envs import PointReach
 
@@ -82,6 +82,19 @@ def test_held_out_diversity_tells_a_steering_z_from_an_ignored_one() -> None:
 def test_held_out_diversity_refuses_grids_too_small() -> None:
     with pytest.raises(ValueError, match="n_latents >= 2"):
         held_out_diversity(last_action_primitive(1.0), LastAction(), n_latents=1)
+
+
+def test_a_primitive_without_z_has_no_z_to_measure_and_the_callback_stays_idle() -> None:
+    model = SACSBD("MlpPolicy", PointReach(), latent_dim=0, diversity_coef=0.0, batch_size=32, seed=0, gradient_steps=1)
+    callback = HeldOutDiversityCallback(PointReach(), eval_freq=100, n_latents=2, n_starts=2, n_fit_episodes=5)
+    with pytest.warns(UserWarning, match=r"latent_dim 0 \(no behavior embedding z\), so there is no z to measure"):
+        model.learn(210, callback=callback)
+    assert callback.idle and callback.last is None
+    assert not [key for key in model.logger.name_to_value if key.startswith("diversity/")]
+    primitive = FrozenPrimitive.from_model(model)
+    for measure in (held_out_diversity, probe):
+        with pytest.raises(ValueError, match=f"{measure.__name__} measures .* latent_dim 0: .* no z to measure"):
+            measure(primitive, PointReach())
 
 
 def test_callback_logs_the_measures_during_training() -> None:

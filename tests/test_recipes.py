@@ -72,7 +72,22 @@ def test_recipe_command_trains_by_the_table(monkeypatch, capsys):
     assert "No recipe for 'jaco/fly'" in capsys.readouterr().err
     assert recipes.main([]) == 0
     listing = capsys.readouterr().out
-    assert all(f"{name}[-div0]" in listing for name in RECIPES)
+    assert all(f"{name}[-div0|-zfree]" in listing for name in RECIPES)
+
+
+def test_a_zfree_name_is_its_recipe_without_z(monkeypatch):
+    recipe = find_recipe("ant/up-zfree")
+    assert (recipe.env_id, recipe.diversity_coef, recipe.latent_dim) == ("AntMoveUp-v0", 0.0, 0)
+    assert find_recipe("ant/up-div0").latent_dim is None and find_recipe("ant/up").latent_dim is None
+    trained: list[list[str]] = []
+    monkeypatch.setattr(recipes, "train", trained.append)
+    assert recipes.main(["train", "jaco/push-left-zfree", "-n", "10"]) == 0
+    hyperparams = ["--hyperparams", "latent_dim:0", "diversity_coef:0.0"]
+    folder = "logs/primitives/jaco-push-left-zfree"
+    assert trained == [["--algo", "sac_sbd", "--env", "JacoPush-v0", *hyperparams, "-f", folder, "--seed", "0", "-n", "10"]]
+    recipes.check_run("jaco/push-left-zfree", "JacoPush-v0", "left", 0.0, 0)
+    with pytest.raises(ValueError, match=r"diversity 0\.0, the run 0\.1"):
+        recipes.check_run("jaco/push-left-zfree", "JacoPush-v0", "left", 0.1, 0)
 
 
 def test_method_runner_trains_missing_primitives_by_the_table(tmp_path, monkeypatch):

@@ -13,16 +13,21 @@ from stable_baselines3.common.monitor import Monitor
 import sb3_sbd
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.primitives import shipped
-from sb3_sbd.primitives.ship import HELD_OUT_PROTOCOL, effective_env_kwargs, ship, training_seconds
+from sb3_sbd.primitives.ship import HELD_OUT_PROTOCOL, NO_LATENT, effective_env_kwargs, ship, training_seconds
 
 
 @pytest.fixture
 def zoo_run(tmp_path):
     """A finished RL Zoo run folder of a (barely trained) JacoPick primitive, laid out as rl_zoo3 writes it."""
+    return make_zoo_run(tmp_path, diversity_coef=0.01)
+
+
+def make_zoo_run(tmp_path: pathlib.Path, **kwargs) -> pathlib.Path:
+    """The run folder of :func:`zoo_run`, its SACSBD built with ``kwargs``."""
     run_dir = tmp_path / "sac_sbd" / "JacoPick-v0_1"
     (run_dir / "JacoPick-v0").mkdir(parents=True)
     env = Monitor(gym.make("JacoPick-v0"), str(run_dir / "0"))
-    model = sb3_sbd.SACSBD("MlpPolicy", env, diversity_coef=0.01, learning_starts=100, seed=3).learn(150)
+    model = sb3_sbd.SACSBD("MlpPolicy", env, learning_starts=100, seed=3, **kwargs).learn(150)
     env.close()
     model.save(run_dir / "JacoPick-v0.zip")
     args = {"env": "JacoPick-v0", "seed": 3, "env_kwargs": None, "algo": "sac_sbd"}
@@ -103,6 +108,22 @@ def test_ship_refuses_a_run_that_is_not_of_the_names_recipe(zoo_run, tmp_path, n
     assert not list(tmp_path.glob("**/*.npz")), "refused before anything was written"
 
 
+def test_ship_a_primitive_without_z_records_no_diversity(tmp_path):
+    run = make_zoo_run(tmp_path, latent_dim=0, diversity_coef=0.0)
+    out = tmp_path / "primitives"
+    with pytest.raises(ValueError, match=r"pick-right-div0 trains a primitive with a z .*-zfree\), the run has latent_dim 0"):
+        ship(run, "jaco/pick-right-div0", episodes=1, seed=0, out_dir=out)
+    entry = ship(run, "jaco/pick-right-zfree", episodes=2, seed=0, out_dir=out)
+    assert entry["latent_dim"] == 0 and entry["diversity_coef"] == 0.0 and entry["eval_episodes"] == 2
+    assert entry["diversity"] == {"measure": NO_LATENT}
+    primitive = sb3_sbd.FrozenPrimitive.load(out / "jaco" / "pick-right-zfree.npz")
+    model = sb3_sbd.SACSBD.load(run / "JacoPick-v0.zip")
+    obs = model.observation_space.sample()
+    np.testing.assert_allclose(primitive.act(obs), model.predict(obs, deterministic=True)[0], atol=1e-5)
+    with pytest.raises(ValueError, match=r"trains a primitive with no z \(latent_dim 0\), the run has latent_dim 5"):
+        ship(make_zoo_run(tmp_path / "with_z", diversity_coef=0.0), "jaco/pick-right-zfree", episodes=1, seed=0, out_dir=out)
+
+
 def test_unfinished_run_says_so(zoo_run):
     (zoo_run / "JacoPick-v0.zip").unlink()
     with pytest.raises(FileNotFoundError, match="not finished"):
@@ -129,7 +150,9 @@ def test_every_shipped_primitive_loads_and_fits_its_env(name):
     action = primitive.act(obs, np.zeros(primitive.latent_dim))
     assert env.action_space.contains(action)
     assert pathlib.Path(shipped.primitive_path(name)).stat().st_size < 200_000
-    if entry["demonstrations"] is None:  # learned from scratch: shipped with its held-out diversity
+    if entry["latent_dim"] == 0:  # trained without z: nothing to measure
+        assert entry["diversity"] == {"measure": NO_LATENT}
+    elif entry["demonstrations"] is None:  # learned from scratch: shipped with its held-out diversity
         diversity = entry["diversity"]
         assert diversity["measure"] == HELD_OUT_PROTOCOL and diversity["steps"][1] > 0
         features = {"Jaco": {"hand_path", "object_pose"}, "Ant": {"speed_along", "speed_across", "heading"}}

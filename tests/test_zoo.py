@@ -141,6 +141,19 @@ def test_resumed_run_refuses_what_the_constructor_refuses(tmp_path):
     assert "diversity_coef must be a finite number >= 0, got -1" in result.stderr
 
 
+def test_rl_zoo_trains_a_primitive_without_z_with_the_default_config(tmp_path, monkeypatch):
+    """The Modular primitives as the reference trains them: `--hyperparams latent_dim:0 diversity_coef:0.0`."""
+    from sb3_sbd.zoo import train
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["--algo", "sac_sbd", "--env", "Pendulum-v1", "-n", "200", "-f", "logs", "--seed", "0"]
+    with pytest.warns(UserWarning, match="HeldOutDiversityCallback: the model has latent_dim 0"):  # the default callbacks
+        train([*argv, "--hyperparams", "latent_dim:0", "diversity_coef:0.0", "gradient_steps:5"])
+    model = SACSBD.load(tmp_path / "logs" / "sac_sbd" / "Pendulum-v1_1" / "Pendulum-v1.zip")
+    assert (model.latent_dim, model.diversity_coef, model.num_timesteps) == (0, 0.0, 200)
+    assert model.discriminator is None and model.policy.observation_space.shape == (3,)
+
+
 def resume_argv(*extra: str) -> list[str]:
     return ["--algo", "sac_sbd", "--env", "JacoPick-v0", "-f", "logs", *extra]
 

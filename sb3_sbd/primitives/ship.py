@@ -121,7 +121,9 @@ def ship(
     agents = get_agents(env) if hasattr(env.unwrapped, "agents") else ()
     if len(agents) == 1:  # the agent it was trained for: HierarchicalSkillEnv refuses it on the env's other agents
         primitive.metadata["agent"] = agents[0].name
-    check_run(name, facts["env_id"], primitive.metadata.get("agent"), primitive.metadata["diversity_coef"])
+    check_run(
+        name, facts["env_id"], primitive.metadata.get("agent"), primitive.metadata["diversity_coef"], primitive.latent_dim
+    )
     result = _success(primitive, env, episodes, seed)
     also = []
     for kwargs in also_on or []:  # e.g. arm=left: a right-arm primitive serving the left arm
@@ -187,8 +189,11 @@ def _success(primitive: FrozenPrimitive, env: gym.Env, episodes: int, seed: int)
 def held_out_entry(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[str, Any]:
     """
     The manifest's diversity figures: :func:`sb3_sbd.diversity.held_out_diversity` of the primitive with its own
-    discriminator, on fresh deterministic episodes (measure seed ``seed``), and how they were measured.
+    discriminator, on fresh deterministic episodes (measure seed ``seed``), and how they were measured. A primitive
+    without z (``latent_dim`` 0) has none: its entry is ``{"measure": NO_LATENT}``.
     """
+    if primitive.latent_dim == 0:
+        return {"measure": NO_LATENT}
     return {
         **held_out_diversity(primitive, env, seed).as_dict(),
         "measure": HELD_OUT_PROTOCOL,
@@ -196,6 +201,8 @@ def held_out_entry(primitive: FrozenPrimitive, env: gym.Env, seed: int) -> dict[
     }
 
 
+#: the manifest's diversity entry of a primitive trained without z
+NO_LATENT = "none: the primitive has no behavior embedding z (latent_dim 0)"
 #: how the manifest's diversity figures are measured (sb3_sbd.diversity.held_out_diversity with its defaults)
 HELD_OUT_PROTOCOL = (
     "deterministic episodes no discriminator trained on: the read-out is fitted on 96 episodes, each with its own z "
