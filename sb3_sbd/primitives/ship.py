@@ -3,7 +3,8 @@ Ship a trained primitive: evaluate an RL Zoo run of ``sac_sbd``, write its actor
 ``sb3_sbd/assets/primitives/<name>.npz`` and its manifest entry. The run's files are read without running code from
 them (see :meth:`sb3_sbd.FrozenPrimitive.load`), and a run that stopped before its target is refused unless its
 model file is named with ``--checkpoint``. A run shipped under the name of a recipe (``python -m sb3_sbd recipes``)
-must be one of that recipe: its env, its agent, diversity 0 for a ``-div0`` name.
+must be one of that recipe: its env, its agent, diversity 0 for a ``-div0`` name, no z (``latent_dim`` 0) exactly for a
+``-zfree`` name.
 
     python -m sb3_sbd ship runs/primitives/sac_sbd/JacoPick-v0_1 --name jaco/pick-right --episodes 100
 
