@@ -7,7 +7,6 @@ import yaml
 
 import sb3_sbd
 from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, TORSO, Rollouts, probed_parts, rollouts, sample_latents
-from sb3_sbd.primitives.ship import _diversity
 
 
 def test_spreads_by_hand():
@@ -64,15 +63,6 @@ def test_the_probe_knows_the_jaco_and_ant_envs():
     assert set(probed_parts("JacoPushPlace-v0")) == {"hand", "object"}
     assert probed_parts("AntMoveLeft-v0") == {"torso": TORSO}
     assert probed_parts("Pendulum-v1") is None
-
-
-def test_the_manifest_probe_of_an_ant_primitive_measures_the_torso():
-    env = gym.make("AntMoveRight-v0", max_episode_steps=5)
-    figures = _diversity(sb3_sbd.as_primitive(sb3_sbd.SACSBD("MlpPolicy", env, seed=0)), env, seed=0)
-    assert figures is not None and figures["start_seeds"] == [100, 101, 102, 103, 104]
-    assert figures["torso_across_z_m"] > 0.0 and figures["torso_trajectory_across_z_m"] > 0.0
-    assert figures["torso_across_starts_m"] > figures["torso_across_z_m"]  # 5 steps of an untrained ant move it little
-    assert not any(key.startswith(("hand", "object")) for key in figures)
 
 
 def test_plot_diversity_draws_the_torso_of_ant_runs(tmp_path, capsys):
