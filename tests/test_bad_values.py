@@ -161,7 +161,8 @@ def rewritten_npz(tmp_path, arrays: dict | None = None, header: dict | None = No
         ({"w1": np.zeros((2, 4))}, None, "layer 1 of its actor takes 4 inputs, but layer 0 gives 3"),
         (None, {"n_layers": 0}, "its header's n_layers must be a positive integer"),
         (None, {"n_layers": 3}, r"it lacks the entries \['w2', 'b2'\]"),
-        (None, {"latent_dim": 10**12}, "latent_dim must be a positive integer and at most 1024"),
+        (None, {"latent_dim": 10**12}, "latent_dim must be an integer >= 0 and at most 1024"),
+        (None, {"latent_dim": -1}, "latent_dim must be an integer >= 0 and at most 1024"),
     ],
 )
 def test_primitive_file_values_are_checked(tmp_path, arrays, header, message):
@@ -271,7 +272,7 @@ def test_meta_policy_refuses_nan_observations(tmp_path):
         ({"buffer_size": 1e6}, "buffer_size must be a positive integer, got 1000000.0"),
         ({"ent_coef": -0.5}, "ent_coef must be a finite number >= 0"),
         ({"ent_coef": "auto_-1"}, "The initial value of ent_coef must be greater than 0"),
-        ({"latent_dim": 10**12}, "latent_dim must be a positive integer and at most 1024"),
+        ({"latent_dim": 10**12}, r"latent_dim must be an integer in \[0, 1024\]"),
         ({"on_divergence": "ignore"}, "on_divergence must be 'raise' or 'warn'"),
     ],
 )
