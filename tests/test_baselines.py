@@ -474,5 +474,6 @@ def test_ctrl_c_stops_the_whole_sweep_and_resume_runs_the_rest(tmp_path, monkeyp
     out = capsys.readouterr().out
     assert "run 1 of 3: RL on JacoBarMoving-v0, seed 0, 100 steps: finished already in logs/rl/sac/JacoBarMoving-v0_1" in out
     assert [argv[argv.index("--seed") + 1] for argv in trained] == ["1", "2"]
-    assert trained[0][-2:] == ["-i", "logs/rl/sac/JacoBarMoving-v0_2/checkpoint_30_steps.zip"], "seed 1 resumes"
+    checkpoint = "logs/rl/sac/JacoBarMoving-v0_2/checkpoint_30_steps.zip"
+    assert trained[0][-4:] == ["-i", checkpoint, "--eval-freq", "70"], "seed 1 resumes, evaluated once at its end"
     assert "-i" not in trained[1], "seed 2 starts from scratch"

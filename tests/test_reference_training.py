@@ -90,8 +90,10 @@ def test_every_network_reads_normalised_inputs_at_act_and_train_time(normalize):
 
         return hook
 
-    for name in ("actor", "critic", "critic_target", "discriminator"):
+    for name in ("critic", "critic_target", "discriminator"):
         getattr(model.policy, name).register_forward_pre_hook(record(name))
+    # the actor's own layers: SACSBD's fast paths (sampling, the gradient step) call them without Actor.forward
+    model.policy.actor.latent_pi.register_forward_pre_hook(record("actor"))
     model.learn(40)
     assert set(largest) == {"actor", "critic", "critic_target", "discriminator"}
     if normalize:
@@ -146,11 +148,13 @@ def test_target_q_is_clamped_to_one_over_one_minus_gamma(clamp):
 def test_policy_acts_from_the_first_step():
     model = SACSBD("MlpPolicy", CountingEnv(), **EPISODIC)
     assert model.learning_starts == 0
-    calls = []
-    original = model.policy._predict
-    model.policy._predict = lambda obs, deterministic=False: calls.append(1) or original(obs, deterministic)
+    uniform, acted = [], []
+    original = model.action_space.sample
+    model.action_space.sample = lambda *args: uniform.append(1) or original(*args)  # SB3's warm-up draws from it
+    # the actor's passes on one observation (the env step's; the gradient steps pass batches of 16 or 32)
+    model.policy.actor.latent_pi.register_forward_pre_hook(lambda module, inputs: acted.append(len(inputs[0])))
     model.learn(20)
-    assert len(calls) == 20, "every action came from the policy, none from a uniform warm-up"
+    assert not uniform and acted.count(1) == 20, "every action came from the policy, none from a uniform warm-up"
 
 
 def test_collection_bonus_is_that_of_the_discriminator_and_statistics_that_acted():
