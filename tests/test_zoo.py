@@ -149,9 +149,20 @@ def test_rl_zoo_trains_a_primitive_without_z_with_the_default_config(tmp_path, m
     argv = ["--algo", "sac_sbd", "--env", "Pendulum-v1", "-n", "200", "-f", "logs", "--seed", "0"]
     with pytest.warns(UserWarning, match="HeldOutDiversityCallback: the model has latent_dim 0"):  # the default callbacks
         train([*argv, "--hyperparams", "latent_dim:0", "diversity_coef:0.0", "gradient_steps:5"])
-    model = SACSBD.load(tmp_path / "logs" / "sac_sbd" / "Pendulum-v1_1" / "Pendulum-v1.zip")
+    run = tmp_path / "logs" / "sac_sbd" / "Pendulum-v1_1"
+    model = SACSBD.load(run / "Pendulum-v1.zip")
     assert (model.latent_dim, model.diversity_coef, model.num_timesteps) == (0, 0.0, 200)
     assert model.discriminator is None and model.policy.observation_space.shape == (3,)
+    # resumed from its final checkpoint (model and replay buffer) to 400 steps in all, with the same hyperparameters:
+    # RL Zoo passes the config's to load, whose latent_dim 5 (the default entry's) is refused
+    resume = [*argv[:4], "-n", "400", "-f", "logs", "--seed", "0", "-i", str(run / "checkpoint_200_steps.zip")]
+    with pytest.raises(ValueError, match="holds a model of latent_dim 0; load\\(latent_dim=5\\)"):
+        train([*resume, "--hyperparams", "gradient_steps:5"])
+    with pytest.warns(UserWarning, match="HeldOutDiversityCallback: the model has latent_dim 0"):
+        train([*resume, "--hyperparams", "latent_dim:0", "diversity_coef:0.0", "gradient_steps:5"])
+    (resumed_run,) = [path for path in run.parent.iterdir() if (path / "Pendulum-v1.zip").is_file() and path != run]
+    resumed = SACSBD.load(resumed_run / "Pendulum-v1.zip")
+    assert (resumed.latent_dim, resumed.num_timesteps) == (0, 400)
 
 
 def resume_argv(*extra: str) -> list[str]:
