@@ -1,0 +1,132 @@
+"""
+Bit-identity of the env steps across throughput work: seeded random-action episodes of every env (through
+``gym.make``) and of the composed envs of the paper's tasks (``make_composed_env``) must give, to the bit, the
+observations, rewards, terminated / truncated flags and infos they gave at the commit the digests were recorded at
+(``tests/data/step_digests.json``). The digests depend on MuJoCo's and NumPy's floating point, so the test runs
+only with the versions they were recorded with (it skips otherwise: re-record them there at a commit known to be
+right, ``python tests/test_step_digests.py``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import pathlib
+import platform
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import sb3_sbd
+from sb3_sbd.envs import ENV_IDS
+
+DIGESTS = pathlib.Path(__file__).parent / "data" / "step_digests.json"
+#: (task, method) of the composed envs: the five configurations of issue 24's benchmark
+COMPOSED = (
+    ("JacoPickPushPlace-v0", "modular-sbd"),
+    ("JacoBarMoving-v0", "modular-sbd"),
+    ("AntPush-v0", "modular-sbd"),
+    ("JacoPickPushPlace-v0", "modular"),
+    ("AntPush-v0", "modular"),
+)
+EPISODES = 2
+
+
+def versions() -> dict[str, str]:
+    """What the digests' floating point depends on."""
+    return {"mujoco": mujoco.__version__, "numpy": np.__version__, "machine": platform.machine()}
+
+
+def _feed(hasher: Any, value: Any) -> None:
+    """Feed a value to the hash with its type, so that a float that turned into an int (or a copy's dtype) counts."""
+    hasher.update(type(value).__name__.encode())
+    if isinstance(value, np.ndarray):
+        hasher.update(f"{value.dtype}{value.shape}".encode())
+        hasher.update(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            hasher.update(repr(key).encode())
+            _feed(hasher, item)
+    elif isinstance(value, (tuple, list)):
+        for item in value:
+            _feed(hasher, item)
+    else:  # repr of a float is exact (the shortest string that reads back as the same float)
+        hasher.update(repr(value).encode())
+
+
+def episode_digest(env: gym.Env, seed: int, episodes: int = EPISODES) -> str:
+    """
+    sha256 of ``episodes`` seeded episodes: every reset's (obs, info) and every step's (obs, reward, terminated,
+    truncated, info), Monitor's wall-clock time left out. Box actions (HybridBox ones too) are drawn uniformly from
+    the box widened by half its range on either side, so that the clipping is exercised; others by the seeded space.
+
+    :param env: the env, freshly made
+    :param seed: seed of the first reset (the next ones continue its generator) and of the actions
+    :param episodes: how many episodes
+    """
+    hasher = hashlib.sha256()
+    space = env.action_space
+    space.seed(seed)
+    rng = np.random.default_rng(seed)
+    for episode in range(episodes):
+        _feed(hasher, env.reset(seed=seed if episode == 0 else None))
+        done = False
+        while not done:
+            if isinstance(space, gym.spaces.Box):
+                half = 0.5 * (space.high - space.low)
+                action = rng.uniform(space.low - half, space.high + half).astype(space.dtype)
+            else:
+                action = space.sample()
+            obs, reward, terminated, truncated, info = env.step(action)
+            if "episode" in info:  # Monitor's episode entry holds the wall-clock time: all but that
+                info = {**info, "episode": {k: v for k, v in info["episode"].items() if k != "t"}}
+            _feed(hasher, (obs, reward, terminated, truncated, info))
+            done = bool(terminated or truncated)
+    return hasher.hexdigest()
+
+
+def all_digests() -> dict[str, str]:
+    digests = {env_id: episode_digest(gym.make(env_id), seed=7) for env_id in ENV_IDS}
+    for task, method in COMPOSED:
+        digests[f"{task}/{method}"] = episode_digest(sb3_sbd.make_composed_env(task, method), seed=7)
+    return digests
+
+
+def _recorded() -> dict[str, Any]:
+    recorded = json.loads(DIGESTS.read_text())
+    if recorded["versions"] != versions():
+        pytest.skip(f"digests recorded with {recorded['versions']}, this is {versions()}")
+    return recorded
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_env_steps_unchanged(env_id: str) -> None:
+    assert episode_digest(gym.make(env_id), seed=7) == _recorded()["digests"][env_id]
+
+
+@pytest.mark.parametrize(("task", "method"), COMPOSED)
+def test_composed_steps_unchanged(task: str, method: str) -> None:
+    env = sb3_sbd.make_composed_env(task, method)
+    assert episode_digest(env, seed=7) == _recorded()["digests"][f"{task}/{method}"]
+
+
+def test_digest_sees_a_change() -> None:
+    """The digest is not blind: one bit of one observation entry, or a reward's type, changes it."""
+    obs = np.zeros(3)
+    changed = obs.copy()
+    changed[1] = np.nextafter(0.0, 1.0)
+    digests = set()
+    for value in ((obs, 1.0, False), (changed, 1.0, False), (obs, 1, False), (obs, 1.0, np.False_)):
+        hasher = hashlib.sha256()
+        _feed(hasher, value)
+        digests.add(hasher.hexdigest())
+    assert len(digests) == 4
+
+
+if __name__ == "__main__":  # record the digests of the checked-out code
+    DIGESTS.parent.mkdir(exist_ok=True)
+    DIGESTS.write_text(json.dumps({"versions": versions(), "digests": all_digests()}, indent=1) + "\n")
+    print(f"wrote {DIGESTS}")
