@@ -115,7 +115,10 @@ class AntEnv(MultiAgentMujocoEnv):
 
     def part_features(self, part: int, ant: AntHandle) -> np.ndarray:
         """What an ant observes of its box part: the part's centre minus the torso centre, and the box's forward vector."""
-        return np.concatenate([self.part_position(part) - ant.position(self.data), self.box_forward()])
+        d = self.data
+        # views rather than the copies the getters hand out: this runs at every step (the box forward vector is row 1
+        # of the box's rotation matrix, entries 3-5 of xmat)
+        return np.concatenate([d.geom_xpos[self._part_geoms[part]] - d.xpos[ant.torso], d.xmat[self._box_body, 3:6]])
 
     # --------------------------------------------------------------------------------------- start state
     def start_noise(self, size: int) -> np.ndarray:

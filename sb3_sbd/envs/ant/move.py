@@ -177,11 +177,12 @@ class AntMoveEnv(AntEnv):
         ant = self.ants[0]
         return np.concatenate([ant.features(self.data), self.part_features(0, ant)])
 
+    # views (read at once by their callers, never kept): these run several times per step
     def _torso_xy(self) -> np.ndarray:
-        return self.ants[0].position(self.data)[:2]
+        return self.data.xpos[self.ants[0].torso, :2]
 
     def _block_xy(self) -> np.ndarray:
-        return self.part_position(0)[:2]
+        return self.data.geom_xpos[self._part_geoms[0], :2]
 
     def _potentials(self) -> dict[str, float]:
         return {

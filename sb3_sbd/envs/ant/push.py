@@ -186,23 +186,31 @@ class AntPushEnv(AntEnv):
     def _reach(self) -> np.ndarray:
         """Per ant: distance from its torso to its box part's centre in the floor plane (m)."""
         xpos, geom_xpos = self.data.xpos, self.data.geom_xpos
-        # math.dist on rows: numpy's norm costs more than the arithmetic on vectors this short
+        # math.dist on rows as lists: numpy's norm costs more than the arithmetic on vectors this short, and math.dist
+        # reads a numpy row entry by entry, which costs more than tolist (the same floats, so the same distances)
         return np.array(
-            [math.dist(xpos[ant.torso, :2], geom_xpos[g, :2]) for ant, g in zip(self.ants, self._part_geoms, strict=True)]
+            [
+                math.dist(xpos[ant.torso, :2].tolist(), geom_xpos[g, :2].tolist())
+                for ant, g in zip(self.ants, self._part_geoms, strict=True)
+            ]
         )
 
     def _box_goal_distance(self) -> float:
-        return math.dist(self.data.xpos[self._goal_body], self.data.xpos[self._box_body])
+        return math.dist(self.data.xpos[self._goal_body].tolist(), self.data.xpos[self._box_body].tolist())
 
     def _part_goal_distances(self) -> np.ndarray:
         geom_xpos = self.data.geom_xpos
         return np.array(
-            [math.dist(geom_xpos[g], geom_xpos[p]) for g, p in zip(self._goal_geoms, self._part_geoms, strict=True)]
+            [
+                math.dist(geom_xpos[g].tolist(), geom_xpos[p].tolist())
+                for g, p in zip(self._goal_geoms, self._part_geoms, strict=True)
+            ]
         )
 
     def _heading_cos(self) -> float:
         """Cosine between the box's and the goal's forward vectors."""
-        return float(self.box_forward() @ self.data.xmat[self._goal_body].reshape(3, 3)[1])
+        xmat = self.data.xmat  # row 1 of each rotation matrix (entries 3-5), as views
+        return float(xmat[self._box_body, 3:6] @ xmat[self._goal_body, 3:6])
 
     def _potentials(self) -> dict[str, float]:
         approach = np.where(self._approached, self._frozen_approach, -APPROACH_WEIGHT * self._reach())
