@@ -58,8 +58,11 @@ class InputNormalization:
 
     def __call__(self, x: np.ndarray, features: slice = slice(None)) -> np.ndarray:
         """Normalise ``x``, whose last axis holds the ``features`` of the statistics."""
-        clipped = np.clip(x, -self.obs_clip, self.obs_clip)
-        return np.clip((clipped - self.mean[features]) / self.std[features], -self.normalized_clip, self.normalized_clip)
+        # np.minimum / np.maximum give np.clip's values (NaN included) without its Python wrapper, which cost more than
+        # the arithmetic on one observation (the primitive normalises at every env step of composition)
+        clipped = np.minimum(np.maximum(x, -self.obs_clip), self.obs_clip)
+        normalized = (clipped - self.mean[features]) / self.std[features]
+        return np.minimum(np.maximum(normalized, -self.normalized_clip, out=normalized), self.normalized_clip, out=normalized)
 
 
 class FrozenPrimitive:
