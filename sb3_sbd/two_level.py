@@ -106,7 +106,10 @@ class MetaController:
         return True
 
     def _choose(self, obs: np.ndarray, episode_start: np.ndarray) -> None:
-        self.meta.policy.set_training_mode(False)
+        # only where PPO's train (or a new policy) left it in training mode: setting it walks every module, which cost
+        # about a quarter of this call at every meta step
+        if self.meta.policy.training:
+            self.meta.policy.set_training_mode(False)
         with th.no_grad():
             try:
                 actions, values, log_probs = self.meta.policy(obs_as_tensor(obs, self.meta.device))

@@ -229,6 +229,21 @@ def test_joint_trains_the_meta_policy_every_n_steps_meta_steps_from_its_own_roll
     assert model.meta.rollout_buffer.pos == 0, "the buffer is emptied after each update"
 
 
+def test_joint_meta_policy_chooses_in_eval_mode_after_every_ppo_update() -> None:
+    """The meta level sets eval mode only where training mode is on (PPO's train turns it on): every choice is in eval."""
+    model = joint(skill_interval=3, meta_kwargs={"n_steps": 5, "batch_size": 5, "n_epochs": 1})
+    modes, choose = [], model.meta_controller._choose
+
+    def spy(obs: np.ndarray, episode_start: np.ndarray) -> None:
+        choose(obs, episode_start)
+        modes.append([module.training for module in model.meta.policy.modules()])
+
+    model.meta_controller._choose = spy  # type: ignore[method-assign]
+    model.learn(100)
+    assert model.meta._n_updates == 7, "PPO trained (and turned training mode on) in between"
+    assert len(modes) > 30 and not any(any(mode) for mode in modes)
+
+
 def test_joint_save_load_round_trips_both_levels(tmp_path: pathlib.Path) -> None:
     model = joint("MARLSBDPolicy", 4, skill_interval=2)
     model.learn(60)
