@@ -10,6 +10,7 @@ right, ``python tests/test_step_digests.py``).
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import pathlib
 import platform
@@ -22,6 +23,10 @@ import pytest
 
 import sb3_sbd
 from sb3_sbd.envs import ENV_IDS
+
+# RL Zoo patches gymnasium's TimeLimit on import (its infos gain "TimeLimit.truncated"), and make_composed_env imports
+# it: patched from the start, every digest is taken the same way whichever tests ran before
+importlib.import_module("rl_zoo3.gym_patches")
 
 DIGESTS = pathlib.Path(__file__).parent / "data" / "step_digests.json"
 #: (task, method) of the composed envs: the five configurations of issue 24's benchmark
@@ -43,8 +48,8 @@ def versions() -> dict[str, str]:
 def _feed(hasher: Any, value: Any) -> None:
     """Feed a value to the hash with its type, so that a float that turned into an int (or a copy's dtype) counts."""
     hasher.update(type(value).__name__.encode())
-    if isinstance(value, np.ndarray):
-        hasher.update(f"{value.dtype}{value.shape}".encode())
+    if isinstance(value, (np.ndarray, np.generic)):  # bytes, not repr: NumPy's print options change the repr of scalars
+        hasher.update(f"{value.dtype}{np.shape(value)}".encode())
         hasher.update(np.ascontiguousarray(value).tobytes())
     elif isinstance(value, dict):
         for key, item in value.items():
