@@ -3,8 +3,8 @@ Bit-identity of the env steps across throughput work: seeded random-action episo
 ``gym.make``) and of the composed envs of the paper's tasks (``make_composed_env``) must give, to the bit, the
 observations, rewards, terminated / truncated flags and infos they gave at the commit the digests were recorded at
 (``tests/data/step_digests.json``). The digests depend on MuJoCo's and NumPy's floating point, so the test runs
-only with the versions they were recorded with (it skips otherwise: re-record them there at a commit known to be
-right, ``python tests/test_step_digests.py``).
+against the record only with the versions it was recorded with; with others (re-record them there at a commit known
+to be right, ``python tests/test_step_digests.py``) it checks what it can: two runs of the same seed agree to the bit.
 """
 
 from __future__ import annotations
@@ -100,22 +100,26 @@ def all_digests() -> dict[str, str]:
     return digests
 
 
-def _recorded() -> dict[str, Any]:
+def _check(digest: str, key: str, again: Any) -> None:
+    """The digest against the record, or, with other MuJoCo / NumPy versions, against a second run of the seed."""
     recorded = json.loads(DIGESTS.read_text())
-    if recorded["versions"] != versions():
-        pytest.skip(f"digests recorded with {recorded['versions']}, this is {versions()}")
-    return recorded
+    if recorded["versions"] == versions():
+        assert digest == recorded["digests"][key]
+    else:
+        assert digest == again(), f"two runs of seed 7 differ (the record is of {recorded['versions']}, not {versions()})"
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_env_steps_unchanged(env_id: str) -> None:
-    assert episode_digest(gym.make(env_id), seed=7) == _recorded()["digests"][env_id]
+    _check(episode_digest(gym.make(env_id), seed=7), env_id, lambda: episode_digest(gym.make(env_id), seed=7))
 
 
 @pytest.mark.parametrize(("task", "method"), COMPOSED)
 def test_composed_steps_unchanged(task: str, method: str) -> None:
-    env = sb3_sbd.make_composed_env(task, method)
-    assert episode_digest(env, seed=7) == _recorded()["digests"][f"{task}/{method}"]
+    def digest() -> str:
+        return episode_digest(sb3_sbd.make_composed_env(task, method), seed=7)
+
+    _check(digest(), f"{task}/{method}", digest)
 
 
 def test_digest_sees_a_change() -> None:
