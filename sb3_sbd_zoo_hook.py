@@ -2,10 +2,10 @@
 Import hook that plugs sb3-sbd into RL Zoo (``rl_zoo3 train/enjoy --algo sac_sbd``), loaded at interpreter start by
 ``sb3_sbd_zoo.pth``. It imports only the standard library; sb3_sbd itself is imported once rl_zoo3 is. Errors are
 not swallowed: if sb3_sbd fails to import, importing rl_zoo3 fails with the cause. Set ``SB3_SBD_NO_ZOO_HOOK=1`` to
-turn the hook off. What it does to each module is in ``sb3_sbd.zoo`` and ``sb3_sbd.zoo_headless`` (``_TARGETS``):
-register the algorithms, make their yml the default config, check ``rl_zoo3 train``'s env id and resume path
-before RL Zoo reads them and, without a display, keep ``enjoy`` from opening a
-window for sb3-sbd's envs and make ``plot_train`` save its figure.
+turn the hook off. What it does to each module is in ``sb3_sbd.experiments.zoo`` and
+``sb3_sbd.experiments.zoo_headless`` (``_TARGETS``): register the algorithms, make their yml the default config,
+check ``rl_zoo3 train``'s env id and resume path before RL Zoo reads them and, without a display, keep ``enjoy`` from
+opening a window for sb3-sbd's envs and make ``plot_train`` save its figure.
 """
 
 from __future__ import annotations
@@ -20,16 +20,16 @@ from typing import Any
 
 # Module rl_zoo3 imports -> the functions (module.function) called with it right after it ran.
 _TARGETS = {
-    "rl_zoo3.utils": ("sb3_sbd.zoo.register_algos", "sb3_sbd.zoo_headless.render_without_display"),
-    "rl_zoo3.exp_manager": ("sb3_sbd.zoo.patch_experiment_manager",),
-    "rl_zoo3.train": ("sb3_sbd.zoo.patch_train",),
-    "rl_zoo3.plots.plot_train": ("sb3_sbd.zoo_headless.save_plots_without_display",),
+    "rl_zoo3.utils": ("sb3_sbd.experiments.zoo.register_algos", "sb3_sbd.experiments.zoo_headless.render_without_display"),
+    "rl_zoo3.exp_manager": ("sb3_sbd.experiments.zoo.patch_experiment_manager",),
+    "rl_zoo3.train": ("sb3_sbd.experiments.zoo.patch_train",),
+    "rl_zoo3.plots.plot_train": ("sb3_sbd.experiments.zoo_headless.save_plots_without_display",),
 }
 
 
 class _PostImportLoader(importlib.abc.Loader):
     """
-    The module's own loader, plus the actions of sb3_sbd.zoo after the module ran. Everything else
+    The module's own loader, plus the actions of sb3_sbd.experiments.zoo after the module ran. Everything else
     (``get_source``, ``get_code``, ``is_package``, ``get_filename``, ``get_resource_reader`` ...) is the own
     loader's, so that tracebacks, ``inspect`` and ``importlib.resources`` see the module as without the hook.
     """

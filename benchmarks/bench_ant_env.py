@@ -29,8 +29,8 @@ import mujoco
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the ids)
+from sb3_sbd.common.episodes import run_episode
 from sb3_sbd.envs.ant.scripted import ScriptedPush
-from sb3_sbd.episodes import run_episode
 
 SPEED_IDS = ("AntMove-v0", "AntPush-v0")
 EPISODE_IDS = ("AntMoveUp-v0", "AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0", "AntPush-v0")

@@ -22,10 +22,9 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the environments)
+from sb3_sbd.composition import FlatHybridAction, FrozenPrimitive, HierarchicalSkillEnv, as_primitive
 from sb3_sbd.envs.agents import get_agents
-from sb3_sbd.primitives import FrozenPrimitive, as_primitive
 from sb3_sbd.sac_sbd import SACSBD
-from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
 # composite env -> the single-agent env whose spaces fit each of its agents
 PRIMITIVE_ENVS = {"JacoPickPushPlace-v0": "JacoPick-v0", "JacoBarMoving-v0": "JacoPick-v0", "AntPush-v0": "AntMove-v0"}

@@ -26,7 +26,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import sb3_sbd
-from sb3_sbd.policies.sac_policy import DEFAULT_NET_ARCH
+from sb3_sbd.sac_sbd.policies import DEFAULT_NET_ARCH
 
 SCHEDULE = dict(
     learning_rate=3e-4, batch_size=256, gamma=0.99, tau=0.005, train_freq=(1, "episode"), gradient_steps=50, learning_starts=0

@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
-from sb3_sbd.episodes import run_episode
+from sb3_sbd.common.episodes import run_episode
 
 TASKS = (
     ("JacoPick-v0", {}),

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
-from sb3_sbd.episodes import run_episode
+from sb3_sbd.common.episodes import run_episode
 
 REFERENCE = {"zero": (10, 0.037, 0.60, None), "uniform": (50, None, 0.22, 0.18)}
 

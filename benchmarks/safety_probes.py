@@ -52,16 +52,16 @@ from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 import sb3_sbd
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive, evaluate_meta, methods, table, zoo
-from sb3_sbd.checkpoints import ResumableCheckpointCallback, load_checkpoint
+from sb3_sbd.analysis.evaluation import primitive_training_steps
+from sb3_sbd.common.checkpoints import ResumableCheckpointCallback, load_checkpoint
+from sb3_sbd.common.latent_env import LatentVecEnv
+from sb3_sbd.common.latent_space import HybridBox
+from sb3_sbd.composition import FlatHybridAction, shipped
+from sb3_sbd.composition.frozen import InputNormalization
+from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, load_meta_policy
 from sb3_sbd.envs.ant.move import AntMoveEnv
 from sb3_sbd.envs.ant.push import AntPushEnv
-from sb3_sbd.evaluation import primitive_training_steps
-from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy
-from sb3_sbd.latent_space import HybridBox
-from sb3_sbd.primitives import ship as shipping
-from sb3_sbd.primitives import shipped
-from sb3_sbd.primitives.frozen import InputNormalization
-from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
+from sb3_sbd.experiments import ship as shipping
 
 PACKAGE = pathlib.Path(sb3_sbd.__file__).parent
 WORK = pathlib.Path(tempfile.mkdtemp(prefix="sb3_sbd_probes_"))

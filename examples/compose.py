@@ -31,17 +31,17 @@ from stable_baselines3.common.monitor import load_results
 from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_sbd  # noqa: F401  (registers the environments)
-from sb3_sbd.episodes import predictor_policy, run_episode
-from sb3_sbd.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
-from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
-from sb3_sbd.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
-from sb3_sbd.methods import missing_primitives_message as missing_primitives_message_for
-from sb3_sbd.policies.meta_policy import MetaPolicy
-from sb3_sbd.primitives.shipped import close_primitive_names, served_agents, shipped_primitives
-from sb3_sbd.progress import ProgressLog
-from sb3_sbd.rendering import check_rendering, save_video
-from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
-from sb3_sbd.zoo import unknown_env_message
+from sb3_sbd.analysis.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
+from sb3_sbd.common.episodes import predictor_policy, run_episode
+from sb3_sbd.common.progress import ProgressLog
+from sb3_sbd.common.rendering import check_rendering, save_video
+from sb3_sbd.composition import FlatHybridAction, HierarchicalSkillEnv
+from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
+from sb3_sbd.composition.meta_policy import MetaPolicy
+from sb3_sbd.composition.shipped import close_primitive_names, served_agents, shipped_primitives
+from sb3_sbd.experiments.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
+from sb3_sbd.experiments.methods import missing_primitives_message as missing_primitives_message_for
+from sb3_sbd.experiments.zoo import unknown_env_message
 
 # The default primitives, T_low and PPO settings of a task are those of its RL Zoo entry (hyperparams/ppo.yml for
 # Modular-SBD, hyperparams/ppo_modular.yml for Modular), so that this script and
@@ -221,7 +221,7 @@ def wrap(
 def record_video(model: FrozenMetaPolicy, args: argparse.Namespace, wrapper: functools.partial, path: pathlib.Path) -> str:
     """
     Film one deterministic episode at every env step (not only at meta steps), ``--video-slowdown`` times slower
-    than real time; returns what was written (:func:`sb3_sbd.rendering.save_video`).
+    than real time; returns what was written (:func:`sb3_sbd.common.rendering.save_video`).
     """
     base = gym.make(args.env, render_mode="rgb_array")
     frames_env = gym.wrappers.RenderCollection(base)

@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 import sb3_sbd  # noqa: F401  (registers the env ids)
-from sb3_sbd.envs.pettingzoo import parallel_env
+from sb3_sbd.experiments.pettingzoo import parallel_env
 
 try:
     from skrl.envs.wrappers.torch import wrap_env

@@ -19,7 +19,7 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd  # registers the env ids
-from sb3_sbd.progress import ProgressLog
+from sb3_sbd.common.progress import ProgressLog
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -3,7 +3,7 @@ Train one SAC-SBD primitive in Python, evaluate it, and save it as a model (to i
 primitive (the .npz that composition loads).
 
 The settings are the env's entry in hyperparams/sac_sbd.yml, the paper's recipe (sb3_sbd/recipes.py), read as
-``rl_zoo3 train --algo sac_sbd`` reads them, the env's arguments included (sb3_sbd.zoo.read_entry). Only the budget
+``rl_zoo3 train --algo sac_sbd`` reads them, the env's arguments included (sb3_sbd.experiments.zoo.read_entry). Only the budget
 is this example's: 10,000 steps, where the recipe's runs, from scratch, take 300,000 (``bash
 examples/train_primitives.sh`` trains the Jaco primitives so, through RL Zoo). ``--demonstrations`` adds scripted
 demonstrations, behavior cloning and anchoring with the settings of hyperparams/sac_sbd_demos.yml instead: an option
@@ -28,9 +28,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
-from sb3_sbd.demonstrations import DemonstrationCallback
-from sb3_sbd.progress import ProgressLog
-from sb3_sbd.zoo import hyperparams_dir, read_entry
+from sb3_sbd.common.progress import ProgressLog
+from sb3_sbd.experiments.zoo import hyperparams_dir, read_entry
+from sb3_sbd.sac_sbd.demonstrations import DemonstrationCallback
 
 
 def main(argv: Sequence[str] | None = None) -> int:

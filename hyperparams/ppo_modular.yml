@@ -5,12 +5,12 @@
 #   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo_modular.yml
 #
 # n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
-# and the success curves of sb3_sbd.evaluation count env steps. Every task uses shipped primitives, the diversity-0
+# and the success curves of sb3_sbd.analysis.evaluation count env steps. Every task uses shipped primitives, the diversity-0
 # twins (names such as jaco/pick-right-div0 or ant/up-div0, see sb3_sbd.shipped_primitives()); a path to a
 # primitive's model zip works in their place.
 
 default: &defaults
-  policy: sb3_sbd.policies.meta_policy.MetaPolicy
+  policy: sb3_sbd.composition.meta_policy.MetaPolicy
   # The reference's schedule (rl/config.py, rl/trainer.py): a rollout of 1000 env steps, then 50 minibatches of 256
   # drawn with replacement. In SB3 terms (docs/composition.md, "The PPO schedule"): n_steps = 1000 / T_low meta
   # steps, minibatches of 250 (1000 / 4), 13 epochs: 52 minibatches, 13,000 samples against the reference's 12,800.
@@ -33,14 +33,14 @@ default: &defaults
   # Model and normalisation statistics every 100k meta steps, so that a killed run resumes with
   # -i <run>/checkpoint_<n>_steps.zip (sb3_sbd/checkpoints.py)
   callback:
-    - sb3_sbd.checkpoints.ResumableCheckpointCallback:
+    - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:
         save_freq: 100000
 
 JacoPickPushPlace-v0:
   <<: *defaults
   n_timesteps: !!float 2e6  # 2M env steps (the reference's budget)
   env_wrapper:
-    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+    - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
           right:
             - jaco/pick-right-div0
@@ -54,7 +54,7 @@ JacoBarMoving-v0:
   <<: *defaults
   n_timesteps: !!float 2e6  # 2M env steps; the left arm reuses the right-arm primitives, as the reference does
   env_wrapper:
-    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+    - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
           right:
             - jaco/pick-right-div0
@@ -75,10 +75,10 @@ AntPush-v0:
   n_epochs: 50
   n_timesteps: !!float 2e5  # 2e5 meta steps = 1M env steps at T_low = 5 (the reference's budget)
   callback:  # every 20k meta steps = 100k env steps
-    - sb3_sbd.checkpoints.ResumableCheckpointCallback:
+    - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:
         save_freq: 20000
   env_wrapper:
-    - sb3_sbd.wrappers.HierarchicalSkillEnv:
+    - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
           ant0:
             - ant/up-div0

@@ -6,7 +6,7 @@
 #   rl_zoo3 train --algo sac --env JacoPickPushPlace-v0 -conf hyperparams/sac_marl.yml
 
 default: &defaults
-  policy: sb3_sbd.policies.marl_policy.MARLPolicy
+  policy: sb3_sbd.joint_sbd.policies.MARLPolicy
   learning_rate: !!float 3e-4
   batch_size: 256
   gamma: 0.99

@@ -3,7 +3,7 @@
 # (Table 3: lr 3e-4, batch 256, gamma 0.99, tau 0.005, 50 gradient steps after each episode, 1000-episode buffer).
 #
 #   rl_zoo3 train --algo sac --env JacoPickPushPlace-v0 -conf hyperparams/sac_rl.yml
-#   python -m sb3_sbd.methods train rl JacoPickPushPlace-v0     (the same, with the runner's seeds and evaluations)
+#   python -m sb3_sbd methods train rl JacoPickPushPlace-v0     (the same, with the runner's seeds and evaluations)
 #
 # Budget: the env steps of the modular methods including their primitives' training (docs/baselines.md), so that
 # every method's learning curve spans the same env steps: 2M + 0.9M, 2M + 1.2M, 1M + 2M.

@@ -28,9 +28,9 @@ default: &defaults
   # Every 50k steps, the held-out diversity of the current actor and discriminator on fresh deterministic episodes
   # (diversity/readout_nats, diversity/discriminator_bonus, diversity/z_share_*; sb3_sbd/diversity.py).
   callback:
-    - sb3_sbd.checkpoints.ResumableCheckpointCallback:
+    - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:
         save_freq: 10000
-    - sb3_sbd.diversity.HeldOutDiversityCallback:
+    - sb3_sbd.analysis.diversity.HeldOutDiversityCallback:
         eval_freq: 50000
 
 # sb3-sbd's envs record is_success in the Monitor (rl_zoo3 plot_train -y success); `default`, for other envs, does not.

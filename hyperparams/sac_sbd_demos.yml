@@ -2,7 +2,7 @@
 # Table 3) plus scripted demonstrations. It removes the diversity: the demonstrations do not depend on z and the
 # anchoring pulls the actor back to them, so z stops mattering (docs/sac_sbd.md). On the first implementation's envs,
 # 100k env steps of the paper's recipe alone had taught no pick and no push (docs/results.md).
-# Here sb3_sbd.demonstrations.DemonstrationCallback seeds the replay buffer with 200 noisy episodes of the scripted
+# Here sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback seeds the replay buffer with 200 noisy episodes of the scripted
 # controller (sb3_sbd/envs/jaco/scripted.py), clones them into the actor, fits the critics to the clone, and pulls the
 # actor back towards the demonstrations before every rollout; the learning rate is 10x below the paper's because a
 # cloned grasp breaks under a few hundred actor steps at 3e-4 (measured, docs/results.md).
@@ -36,7 +36,7 @@ JacoPick-v0:
   <<: *demos
   diversity_coef: 0.01
   callback:
-    - sb3_sbd.demonstrations.DemonstrationCallback:
+    - sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback:
         controller: sb3_sbd.envs.jaco.scripted.ScriptedPick
         episodes: 200
         noise_std: 0.2
@@ -47,7 +47,7 @@ JacoPick-v0:
 JacoPush-v0:
   <<: *demos
   callback:
-    - sb3_sbd.demonstrations.DemonstrationCallback:
+    - sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback:
         controller: sb3_sbd.envs.jaco.scripted.ScriptedPush
         episodes: 200
         noise_std: 0.2
@@ -58,7 +58,7 @@ JacoPush-v0:
 JacoPlaceCenter-v0:
   <<: *demos
   callback:
-    - sb3_sbd.demonstrations.DemonstrationCallback:
+    - sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback:
         controller: sb3_sbd.envs.jaco.scripted.ScriptedPlace
         episodes: 200
         noise_std: 0.2
@@ -69,7 +69,7 @@ JacoPlaceCenter-v0:
 JacoPlaceTowardsArm-v0:
   <<: *demos
   callback:
-    - sb3_sbd.demonstrations.DemonstrationCallback:
+    - sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback:
         controller: sb3_sbd.envs.jaco.scripted.ScriptedPlace
         episodes: 200
         noise_std: 0.2

@@ -4,38 +4,46 @@ sb3-sbd: skill behavior diversification and skill composition on Stable-Baseline
 ``import sb3_sbd`` registers the envs and gives the public names of :data:`__all__` (docs/api.md describes each).
 The names that need the method runner's tables (:func:`make_composed_env`, :func:`evaluate_shipped_meta`,
 :func:`load_shipped_meta_policy`, :func:`shipped_meta_policies`) are imported on first use, so that importing the
-package does not import the command modules (``python -m sb3_sbd.methods`` would then warn that runpy found the
+package does not import the command modules (``python -m sb3_sbd methods`` would then warn that runpy found the
 module already imported).
 """
 
 from typing import TYPE_CHECKING, Any
 
-from sb3_sbd.rendering import choose_gl_backend
+from sb3_sbd.common.rendering import choose_gl_backend
 
 choose_gl_backend()  # before the envs import mujoco, which reads MUJOCO_GL once: offscreen when there is no display
 
+from sb3_sbd.analysis.evaluation import evaluate_success
+from sb3_sbd.composition import (
+    FlatHybridAction,
+    FrozenMetaPolicy,
+    FrozenPrimitive,
+    HierarchicalSkillEnv,
+    MetaPolicy,
+    as_primitive,
+    load_meta_policy,
+    load_primitive,
+    save_meta_policy,
+    shipped_primitives,
+)
 from sb3_sbd.envs import register_envs
-from sb3_sbd.evaluation import evaluate_success
-from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy, save_meta_policy
-from sb3_sbd.policies import MetaPolicy
-from sb3_sbd.primitives import FrozenPrimitive, as_primitive, load_primitive, shipped_primitives
+from sb3_sbd.joint_sbd import JointSBD
 from sb3_sbd.sac_sbd import SACSBD
-from sb3_sbd.two_level import JointSBD
-from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
 if TYPE_CHECKING:
-    from sb3_sbd.composed_env import make_composed_env
-    from sb3_sbd.evaluate_meta import evaluate_shipped_meta
-    from sb3_sbd.shipped_meta import load_shipped_meta_policy, shipped_meta_policies
+    from sb3_sbd.experiments.composed_env import make_composed_env
+    from sb3_sbd.experiments.evaluate_meta import evaluate_shipped_meta
+    from sb3_sbd.experiments.shipped_meta import load_shipped_meta_policy, shipped_meta_policies
 
 register_envs()
 
 #: Public names imported on first use (see the module docstring): name -> its module.
 _LAZY = {
-    "make_composed_env": "sb3_sbd.composed_env",
-    "evaluate_shipped_meta": "sb3_sbd.evaluate_meta",
-    "load_shipped_meta_policy": "sb3_sbd.shipped_meta",
-    "shipped_meta_policies": "sb3_sbd.shipped_meta",
+    "make_composed_env": "sb3_sbd.experiments.composed_env",
+    "evaluate_shipped_meta": "sb3_sbd.experiments.evaluate_meta",
+    "load_shipped_meta_policy": "sb3_sbd.experiments.shipped_meta",
+    "shipped_meta_policies": "sb3_sbd.experiments.shipped_meta",
 }
 
 

@@ -1,7 +1,7 @@
-"""``python -m sb3_sbd <command>``: see :mod:`sb3_sbd.cli`."""
+"""``python -m sb3_sbd <command>``: see :mod:`sb3_sbd.experiments.cli`."""
 
 import sys
 
-from sb3_sbd.cli import main
+from sb3_sbd.experiments.cli import main
 
 sys.exit(main())

@@ -15,7 +15,7 @@ torch.set_num_threads(1)
 @pytest.fixture
 def without_shipped_ants(monkeypatch) -> None:
     """The shipped set without the Ant primitives, as if they had not been shipped (what the method runner sees)."""
-    from sb3_sbd import methods
+    from sb3_sbd.experiments import methods
 
     names = [name for name in methods.shipped_primitives() if not name.startswith("ant/")]
     monkeypatch.setattr(methods, "shipped_primitives", lambda: names)

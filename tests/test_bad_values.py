@@ -16,18 +16,19 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from toy_envs import PointReach, Poisoned, StopAt, TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv
+from sb3_sbd.analysis.evaluation import evaluate_success
+from sb3_sbd.common.latent_env import LatentVecEnv
+from sb3_sbd.common.latent_space import HybridBox
+from sb3_sbd.composition import FlatHybridAction
+from sb3_sbd.composition.frozen import InputNormalization
+from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, load_meta_policy
 from sb3_sbd.envs.ant.move import AntMoveEnv
 from sb3_sbd.envs.ant.push import AntPushEnv
 from sb3_sbd.envs.jaco.pick import JacoPickEnv
-from sb3_sbd.evaluation import evaluate_success
-from sb3_sbd.frozen_meta import FrozenMetaPolicy, load_meta_policy
-from sb3_sbd.latent_space import HybridBox
-from sb3_sbd.methods import load_meta_run
-from sb3_sbd.primitives.frozen import InputNormalization
-from sb3_sbd.primitives.ship import ship
-from sb3_sbd.sac_sbd import TrainingDivergedError
-from sb3_sbd.wrappers import FlatHybridAction, LatentVecEnv
-from sb3_sbd.zoo import read_run
+from sb3_sbd.experiments.methods import load_meta_run
+from sb3_sbd.experiments.ship import ship
+from sb3_sbd.experiments.zoo import read_run
+from sb3_sbd.sac_sbd.sac_sbd import TrainingDivergedError
 
 
 @pytest.mark.parametrize(("what", "value"), [("obs", np.nan), ("obs", np.inf), ("reward", np.nan), ("reward", -np.inf)])
@@ -385,13 +386,13 @@ def test_env_arguments_are_checked(env_class, kwargs, message):
 @pytest.mark.parametrize(
     ("main", "argv"),
     [
-        ("sb3_sbd.evaluate_meta", ["JacoBarMoving-v0", "modular-sbd", "--episodes", "-3"]),
-        ("sb3_sbd.evaluate_meta", ["JacoBarMoving-v0", "modular-sbd", "--episodes", "0"]),
-        ("sb3_sbd.primitives.ship", ["run", "--name", "jaco/x", "--episodes", "0"]),
-        ("sb3_sbd.ship_meta", ["run", "--episodes", "-1"]),
-        ("sb3_sbd.methods", ["train", "modular", "JacoBarMoving-v0", "--eval-episodes", "0"]),
-        ("sb3_sbd.table", ["runs", "--window", "0"]),
-        ("sb3_sbd.tools.record_success", ["run", "--out", "x.mp4", "--tries", "0"]),
+        ("sb3_sbd.experiments.evaluate_meta", ["JacoBarMoving-v0", "modular-sbd", "--episodes", "-3"]),
+        ("sb3_sbd.experiments.evaluate_meta", ["JacoBarMoving-v0", "modular-sbd", "--episodes", "0"]),
+        ("sb3_sbd.experiments.ship", ["run", "--name", "jaco/x", "--episodes", "0"]),
+        ("sb3_sbd.experiments.ship_meta", ["run", "--episodes", "-1"]),
+        ("sb3_sbd.experiments.methods", ["train", "modular", "JacoBarMoving-v0", "--eval-episodes", "0"]),
+        ("sb3_sbd.experiments.table", ["runs", "--window", "0"]),
+        ("sb3_sbd.experiments.diagnostics.record_success", ["run", "--out", "x.mp4", "--tries", "0"]),
     ],
 )
 def test_commands_refuse_counts_below_one(main, argv, capsys):

@@ -20,14 +20,15 @@ from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 from toy_envs import TwoPointReach
 
-from sb3_sbd import SACSBD, FrozenPrimitive, cli, methods
+from sb3_sbd import SACSBD, FrozenPrimitive
+from sb3_sbd.composition import shipped
 from sb3_sbd.envs import get_meta_obs_indices
-from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
-from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
-from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH
-from sb3_sbd.primitives import shipped
-from sb3_sbd.recipes import find_recipe
-from sb3_sbd.two_level import JointSBD
+from sb3_sbd.experiments import cli, methods
+from sb3_sbd.experiments.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
+from sb3_sbd.experiments.recipes import find_recipe
+from sb3_sbd.joint_sbd.joint_sbd import JointSBD
+from sb3_sbd.joint_sbd.policies import MARLPolicy, MARLSBDPolicy
+from sb3_sbd.sac_sbd.policies import PAPER_NET_ARCH
 
 TOY = "TwoPointReach-v0"
 LAYOUT = [{"name": a.name, "obs_indices": a.obs_indices, "action_indices": a.action_indices} for a in TwoPointReach().agents]
@@ -388,7 +389,7 @@ def test_missing_primitives_say_which_command_makes_them(tmp_path, monkeypatch, 
     assert main(["train", "modular", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
     assert "needs primitives that do not exist: ant/up-div0, ant/down-div0, ant/left-div0, ant/right-div0" in err
-    assert "python -m sb3_sbd.methods primitives modular AntPush-v0" in err
+    assert "python -m sb3_sbd methods primitives modular AntPush-v0" in err
     expected = "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 --hyperparams diversity_coef:0.0"
     ship = "python -m sb3_sbd ship logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1 --name ant/up-div0"
     assert f"{expected} -f logs/primitives/ant-up-div0 --seed 0, then {ship}" in err
@@ -406,7 +407,7 @@ def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path, monkeyp
 
 
 def test_missing_primitive_says_how_to_make_it():
-    from sb3_sbd.methods import missing_primitives_message
+    from sb3_sbd.experiments.methods import missing_primitives_message
 
     message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/push-left-div0", "mine/fly"])
     train = "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --hyperparams diversity_coef:0.0"

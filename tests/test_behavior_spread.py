@@ -1,4 +1,4 @@
-"""The spread of final positions across behavior embeddings (sb3_sbd.diversity)."""
+"""The spread of final positions across behavior embeddings (sb3_sbd.analysis.diversity)."""
 
 import gymnasium as gym
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 import sb3_sbd
-from sb3_sbd.diversity import JACO_HAND, JACO_OBJECT, TORSO, Rollouts, probed_parts, rollouts, sample_latents
+from sb3_sbd.analysis.diversity import JACO_HAND, JACO_OBJECT, TORSO, Rollouts, probed_parts, rollouts, sample_latents
 
 
 def test_spreads_by_hand():
@@ -66,7 +66,7 @@ def test_the_probe_knows_the_jaco_and_ant_envs():
 
 
 def test_plot_diversity_draws_the_torso_of_ant_runs(tmp_path, capsys):
-    from sb3_sbd.tools import plot_diversity
+    from sb3_sbd.experiments.diagnostics import plot_diversity
 
     zips = []
     for name, coef in (("sbd", 0.1), ("twin", 0.0)):

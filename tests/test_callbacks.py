@@ -6,7 +6,7 @@ import pytest
 from stable_baselines3 import SAC
 
 from sb3_sbd import SACSBD
-from sb3_sbd.callbacks import BehaviorDiversityCallback, mean_pairwise_distance, rollout_final_states
+from sb3_sbd.analysis.callbacks import BehaviorDiversityCallback, mean_pairwise_distance, rollout_final_states
 
 
 def test_mean_pairwise_distance():

@@ -23,12 +23,13 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_sbd import SACSBD, checkpoints
-from sb3_sbd.buffers import LatentReplayBuffer
-from sb3_sbd.checkpoints import ResumableCheckpointCallback, load_checkpoint, read_checkpoint_record
-from sb3_sbd.methods import zoo_train
-from sb3_sbd.save_util import CorruptFileError, training_progress
-from sb3_sbd.zoo import patch_experiment_manager, read_run
+from sb3_sbd import SACSBD
+from sb3_sbd.common import checkpoints
+from sb3_sbd.common.checkpoints import ResumableCheckpointCallback, load_checkpoint, read_checkpoint_record
+from sb3_sbd.common.save_util import CorruptFileError, training_progress
+from sb3_sbd.experiments.methods import zoo_train
+from sb3_sbd.experiments.zoo import patch_experiment_manager, read_run
+from sb3_sbd.sac_sbd.buffers import LatentReplayBuffer
 
 BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 TINY = dict(learning_starts=100, batch_size=32, buffer_size=2000, train_freq=(1, "episode"), gradient_steps=5, seed=0)
@@ -295,7 +296,7 @@ class InterruptAt(BaseCallback):
 
 
 def zoo_config(path: pathlib.Path, interrupt_at: int | None = None) -> str:
-    callbacks: list = [{"sb3_sbd.checkpoints.ResumableCheckpointCallback": {"save_freq": 200, "keep_buffers": 5}}]
+    callbacks: list = [{"sb3_sbd.common.checkpoints.ResumableCheckpointCallback": {"save_freq": 200, "keep_buffers": 5}}]
     if interrupt_at:
         callbacks.append({f"{__name__}.InterruptAt": {"at": interrupt_at}})
     hyper = dict(n_timesteps=600, policy="MlpPolicy", learning_starts=100, batch_size=16, buffer_size=2000, gradient_steps=1)
@@ -387,7 +388,7 @@ def finish(process, timeout: float = 300) -> str:
 
 def subprocess_config(path: pathlib.Path) -> str:
     """3000 steps of 200-step episodes, 20 gradient steps after each, a checkpoint every 1000 steps."""
-    callbacks = [{"sb3_sbd.checkpoints.ResumableCheckpointCallback": {"save_freq": 1000, "keep_buffers": 3}}]
+    callbacks = [{"sb3_sbd.common.checkpoints.ResumableCheckpointCallback": {"save_freq": 1000, "keep_buffers": 3}}]
     hyper = dict(n_timesteps=3000, policy="MlpPolicy", learning_starts=200, batch_size=64, buffer_size=10000)
     hyper.update(train_freq=[1, "episode"], gradient_steps=20, callback=callbacks)
     path.write_text(yaml.dump({"Pendulum-v1": hyper}))

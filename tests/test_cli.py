@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from sb3_sbd import cli
+from sb3_sbd.experiments import cli
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ALL = {**cli.COMMANDS, **cli.TOOLS}
@@ -46,7 +46,7 @@ def test_unknown_command_is_refused(capsys):
 
 @pytest.mark.parametrize(("module", "argv"), [("sb3_sbd", ["--help"]), ("sb3_sbd.ship", ["--help"])])
 def test_python_dash_m(module, argv, monkeypatch, capsys):
-    """``python -m sb3_sbd`` and the old ``python -m sb3_sbd.ship``, run as the interpreter runs them."""
+    """``python -m sb3_sbd`` and the old ``python -m sb3_sbd ship``, run as the interpreter runs them."""
     monkeypatch.setattr(sys, "argv", [module, *argv])
     with pytest.raises(SystemExit) as exit_:
         runpy.run_module(module, run_name="__main__")
@@ -72,9 +72,9 @@ def test_importing_the_package_imports_no_command_module():
 
 
 def test_python_dash_m_methods_runs_without_a_warning():
-    """The README's form, ``python -m sb3_sbd.methods ...``, as a new process with runpy's warning made an error."""
+    """The README's form, ``python -m sb3_sbd methods ...``, as a new process with runpy's warning made an error."""
     run = subprocess.run(
-        [sys.executable, "-W", "error::RuntimeWarning", "-m", "sb3_sbd.methods", "list"], capture_output=True, text=True
+        [sys.executable, "-W", "error::RuntimeWarning", "-m", "sb3_sbd", "methods", "list"], capture_output=True, text=True
     )
     assert run.returncode == 0, run.stderr[-2000:]
     assert "RuntimeWarning" not in run.stderr and "modular-sbd" in run.stdout
@@ -82,7 +82,7 @@ def test_python_dash_m_methods_runs_without_a_warning():
 
 def test_lazy_public_names_are_the_modules_own():
     import sb3_sbd
-    from sb3_sbd import composed_env, evaluate_meta, shipped_meta
+    from sb3_sbd.experiments import composed_env, evaluate_meta, shipped_meta
 
     assert sb3_sbd.make_composed_env is composed_env.make_composed_env
     assert sb3_sbd.evaluate_shipped_meta is evaluate_meta.evaluate_shipped_meta
@@ -94,7 +94,7 @@ def test_lazy_public_names_are_the_modules_own():
 
 def test_api_reference_is_what_the_docstrings_give():
     """docs/api.md is generated from the docstrings of sb3_sbd.__all__; regenerate it when they change."""
-    from sb3_sbd.tools import api_reference
+    from sb3_sbd.experiments.diagnostics import api_reference
 
     text = api_reference.build_reference()
     import sb3_sbd
@@ -107,7 +107,7 @@ def test_api_reference_is_what_the_docstrings_give():
 
 
 def test_api_reference_refuses_an_undocumented_name(monkeypatch):
-    from sb3_sbd.tools import api_reference
+    from sb3_sbd.experiments.diagnostics import api_reference
 
     def undocumented(x: int) -> int:
         return x

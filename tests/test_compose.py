@@ -18,12 +18,12 @@ from stable_baselines3 import PPO
 from toy_envs import PointReach
 
 import sb3_sbd
-from sb3_sbd import zoo
-from sb3_sbd.evaluation import success_curve
-from sb3_sbd.methods import primitive_recipe
-from sb3_sbd.policies.meta_policy import HybridBox, MetaPolicy
-from sb3_sbd.primitives import FrozenPrimitive
-from sb3_sbd.recipes import RECIPES, PrimitiveRecipe
+from sb3_sbd.analysis.evaluation import success_curve
+from sb3_sbd.composition import FrozenPrimitive
+from sb3_sbd.composition.meta_policy import HybridBox, MetaPolicy
+from sb3_sbd.experiments import zoo
+from sb3_sbd.experiments.methods import primitive_recipe
+from sb3_sbd.experiments.recipes import RECIPES, PrimitiveRecipe
 from sb3_sbd.sac_sbd import SACSBD
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -196,7 +196,7 @@ def test_zoo_config_matches_the_paper_and_the_example() -> None:
             assert params["gamma"] == 0.99 and params["vf_coef"] == 0.5 and params["ent_coef"] == 1e-4
             assert params["normalize"] == {"norm_obs": True, "norm_reward": False, "clip_obs": 5.0}
             assert eval(params["monitor_kwargs"]) == {"info_keywords": ("is_success",)}
-            hierarchical = params["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"]
+            hierarchical = params["env_wrapper"][0]["sb3_sbd.composition.HierarchicalSkillEnv"]
             assert compose.task_defaults(env_id, modular) == (hierarchical["primitives"], hierarchical["skill_interval"])
             assert hierarchical["skill_interval"] == (5 if env_id.startswith("Ant") else 1)  # the paper's T_low
             # the reference's schedule: a rollout of 1000 env steps, about 50 minibatches of about 256 per update
@@ -213,11 +213,11 @@ def test_zoo_config_matches_the_paper_and_the_example() -> None:
 def test_rl_zoo_trains_the_meta_policy(tmp_path, toy_primitives, modular, process, monkeypatch) -> None:
     """
     `rl_zoo3 train --algo ppo` with the hierarchical env as env_wrapper and MetaPolicy as policy: in this process
-    (sb3_sbd.zoo.train) and, slow, as the command line in a process of its own.
+    (sb3_sbd.experiments.zoo.train) and, slow, as the command line in a process of its own.
     """
     reach, reach2 = toy_primitives
     params = yaml.safe_load((ROOT / "hyperparams" / ("ppo_modular.yml" if modular else "ppo.yml")).read_text())["AntPush-v0"]
-    params["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"].update(
+    params["env_wrapper"][0]["sb3_sbd.composition.HierarchicalSkillEnv"].update(
         primitives={"a": [reach, reach2], "b": [reach]}, skill_interval=2
     )
     (tmp_path / "ppo.yml").write_text(yaml.safe_dump({"TwoPointReach-v0": params}))

@@ -9,8 +9,8 @@ import yaml
 from stable_baselines3 import PPO, SAC
 
 from sb3_sbd import SACSBD
-from sb3_sbd.demonstrations import DemonstrationCallback, resolve_controller
 from sb3_sbd.envs.jaco.scripted import ScriptedPick
+from sb3_sbd.sac_sbd.demonstrations import DemonstrationCallback, resolve_controller
 
 PICK = "sb3_sbd.envs.jaco.scripted.ScriptedPick"
 
@@ -134,7 +134,7 @@ def test_the_shipped_recipe_names_a_working_controller_for_every_primitive():
     config = yaml.safe_load((pathlib.Path(__file__).parents[1] / "hyperparams" / "sac_sbd_demos.yml").read_text())
     for env_id in ("JacoPick-v0", "JacoPush-v0", "JacoPlaceCenter-v0", "JacoPlaceTowardsArm-v0"):
         (callback,) = config[env_id]["callback"]
-        kwargs = callback["sb3_sbd.demonstrations.DemonstrationCallback"]
+        kwargs = callback["sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback"]
         env = gym.make(env_id)
         controller = resolve_controller(kwargs["controller"])(env)
         obs, _ = env.reset(seed=0)

@@ -9,8 +9,8 @@ from stable_baselines3.common.logger import configure
 from torch.distributions import Independent, Normal
 
 from sb3_sbd import SACSBD
-from sb3_sbd.policies import Discriminator
-from sb3_sbd.policies.discriminator import gaussian_log_prob, gaussian_parameters, prior_log_prob
+from sb3_sbd.sac_sbd import Discriminator
+from sb3_sbd.sac_sbd.discriminator import gaussian_log_prob, gaussian_parameters, prior_log_prob
 
 
 def hand_bonus(disc: Discriminator, states: th.Tensor, z: th.Tensor, coef: float) -> th.Tensor:

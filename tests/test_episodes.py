@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 from toy_envs import PointReach
 
-from sb3_sbd.episodes import predictor_policy, run_episode
+from sb3_sbd.common.episodes import predictor_policy, run_episode
 
 
 class RecordingModel:

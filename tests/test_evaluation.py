@@ -13,7 +13,7 @@ from stable_baselines3.common.monitor import Monitor
 from test_hierarchical import reach_primitive
 from toy_envs import TwoPointReach
 
-from sb3_sbd.evaluation import (
+from sb3_sbd.analysis.evaluation import (
     SuccessRate,
     behavior_usage,
     bernoulli_std,
@@ -24,8 +24,7 @@ from sb3_sbd.evaluation import (
     success_curve,
     summarize_seeds,
 )
-from sb3_sbd.primitives import FrozenPrimitive
-from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
+from sb3_sbd.composition import FlatHybridAction, FrozenPrimitive, HierarchicalSkillEnv
 
 
 class EveryFourth(gym.Env):

@@ -9,7 +9,7 @@ import toy_envs  # noqa: F401  (registers PointReach-v0)
 import yaml
 
 from sb3_sbd import SACSBD, FrozenPrimitive
-from sb3_sbd.zoo import hyperparams_dir
+from sb3_sbd.experiments.zoo import hyperparams_dir
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
 HYPERPARAMS = EXAMPLES.parent / "hyperparams"  # the repository's files, read here without the package's code

@@ -7,7 +7,7 @@ import pytest
 import torch as th
 
 from sb3_sbd import SACSBD
-from sb3_sbd.policies.squashed_gaussian import sample_with_log_prob, supports_fast_sample
+from sb3_sbd.sac_sbd.squashed_gaussian import sample_with_log_prob, supports_fast_sample
 
 ENV = "Pendulum-v1"
 

@@ -11,10 +11,10 @@ from test_hierarchical import reach_primitive
 from toy_envs import TwoPointReach
 
 import sb3_sbd
-from sb3_sbd.evaluation import evaluate_success
-from sb3_sbd.latent_space import HybridBox
-from sb3_sbd.policies.meta_policy import MetaPolicy
-from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
+from sb3_sbd.analysis.evaluation import evaluate_success
+from sb3_sbd.common.latent_space import HybridBox
+from sb3_sbd.composition import FlatHybridAction, HierarchicalSkillEnv
+from sb3_sbd.composition.meta_policy import MetaPolicy
 
 
 def make_env(modular: bool):

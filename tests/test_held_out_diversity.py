@@ -9,8 +9,8 @@ from gymnasium import spaces
 from stable_baselines3.common.monitor import Monitor
 
 from sb3_sbd import SACSBD
-from sb3_sbd.diversity import HeldOutDiversityCallback, fit_readout, held_out_diversity, probe, z_variance_share
-from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.analysis.diversity import HeldOutDiversityCallback, fit_readout, held_out_diversity, probe, z_variance_share
+from sb3_sbd.composition import FrozenPrimitive
 from tests.toy_envs import PointReach
 
 LATENT_DIM = 5

@@ -10,10 +10,9 @@ import pytest
 from gymnasium import spaces
 from toy_envs import PointReach, TwoPointReach
 
-from sb3_sbd.latent_space import HybridBox
-from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.common.latent_space import HybridBox
+from sb3_sbd.composition import FlatHybridAction, FrozenPrimitive, HierarchicalSkillEnv
 from sb3_sbd.sac_sbd import SACSBD
-from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
 
 LATENT_DIM = 2
 

@@ -1,4 +1,4 @@
-"""rl_zoo3 train --optimize over sb3-sbd's algorithms (sb3_sbd.hpo): samplers, and two workers sharing a PostgreSQL study."""
+"""rl_zoo3 train --optimize over sb3-sbd's algorithms (experiments.hpo): samplers, two workers sharing a PostgreSQL study."""
 
 import glob
 import os
@@ -17,8 +17,8 @@ import rl_zoo3.hyperparams_opt as zoo_opt
 from optuna.distributions import FloatDistribution
 from optuna.trial import FixedTrial
 
-from sb3_sbd import hpo
-from sb3_sbd.policies import MetaPolicy
+from sb3_sbd.composition import MetaPolicy
+from sb3_sbd.experiments import hpo
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
 SAC_SBD_PARAMS = {"learning_rate", "diversity_coef", "discriminator_loss_weight"}
@@ -95,7 +95,7 @@ def test_ppo_sampler_tunes_the_meta_ppo_schedule_for_a_meta_policy_only(monkeypa
     assert params == {**{k: v for k, v in meta.items() if k != "n_minibatches"}, "batch_size": 250}
     assert "policy_kwargs" not in params, "the meta policy's networks stay the yml's"
     assert zoo_opt.HYPERPARAMS_CONVERTER["ppo"](meta) == params, "--trial-id reads a trial back the same way"
-    monkeypatch.setattr(hpo._experiment, "hyperparams", {"policy": "sb3_sbd.policies.meta_policy.MetaPolicy"})
+    monkeypatch.setattr(hpo._experiment, "hyperparams", {"policy": "sb3_sbd.composition.meta_policy.MetaPolicy"})
     assert sampler(FixedTrial(meta), 7, 2, {})["batch_size"] == 500, "a minibatch splits the rollouts of all envs"
     monkeypatch.setattr(hpo._experiment, "hyperparams", {"policy": "MlpPolicy"})
     with pytest.raises(ValueError):  # RL Zoo's own PPO sampler, which asks for other parameters

@@ -1,4 +1,4 @@
-"""The z helpers of sb3_sbd.latent_space, and LatentVecEnv: z per episode, constant within it, redrawn across episodes."""
+"""The z helpers of common.latent_space, and LatentVecEnv: z per episode, constant within it, redrawn across episodes."""
 
 import gymnasium as gym
 import numpy as np
@@ -7,8 +7,15 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.env_util import make_vec_env
 
-from sb3_sbd.latent_space import agent_latent, append_latent, latent_state, sample_prior, split_latent
-from sb3_sbd.wrappers import LatentVecEnv, latent_observation_space
+from sb3_sbd.common.latent_env import LatentVecEnv
+from sb3_sbd.common.latent_space import (
+    agent_latent,
+    append_latent,
+    latent_observation_space,
+    latent_state,
+    sample_prior,
+    split_latent,
+)
 
 
 class ShortEnv(gym.Env):

@@ -11,8 +11,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 from toy_envs import HybridBandit
 
-from sb3_sbd.latent_space import HybridBox
-from sb3_sbd.policies.meta_policy import META_NET_ARCH, HybridDistribution, MetaPolicy
+from sb3_sbd.common.latent_space import HybridBox
+from sb3_sbd.composition.meta_policy import META_NET_ARCH, HybridDistribution, MetaPolicy
 
 
 def make_distribution(batch: int = 7, seed: int = 0) -> tuple[HybridDistribution, th.Tensor, th.Tensor]:

@@ -1,4 +1,4 @@
-"""sb3_sbd.envs.pettingzoo: the PettingZoo views of the two-agent tasks and of the composed env, and the skrl example."""
+"""experiments.pettingzoo: the PettingZoo views of the two-agent tasks and of the composed env, and the skrl example."""
 
 import warnings
 
@@ -10,7 +10,7 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 from test_examples import load_example
 
 from sb3_sbd.envs import get_agents
-from sb3_sbd.envs.pettingzoo import ComposedParallelEnv, TaskParallelEnv, composed_parallel_env, parallel_env
+from sb3_sbd.experiments.pettingzoo import ComposedParallelEnv, TaskParallelEnv, composed_parallel_env, parallel_env
 
 TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sb3_sbd.tools.plot_training import main, success_curve
+from sb3_sbd.experiments.diagnostics.plot_training import main, success_curve
 
 
 def write_monitor(folder, lengths, successes):

@@ -9,7 +9,7 @@ from toy_envs import PointReach
 
 
 def test_one_line_per_fraction_and_none_after_the_total():
-    from sb3_sbd.progress import ProgressLog
+    from sb3_sbd.common.progress import ProgressLog
 
     stream = io.StringIO()
     model = PPO("MlpPolicy", PointReach(), n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu")
@@ -22,7 +22,7 @@ def test_one_line_per_fraction_and_none_after_the_total():
 
 
 def test_bad_fraction():
-    from sb3_sbd.progress import ProgressLog
+    from sb3_sbd.common.progress import ProgressLog
 
     with pytest.raises(ValueError, match="fraction"):
         ProgressLog(fraction=0)

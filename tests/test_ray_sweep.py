@@ -1,4 +1,4 @@
-"""python -m sb3_sbd.methods train --ray ADDRESS: one Ray task per run, on a local Ray cluster the tests start and stop."""
+"""python -m sb3_sbd methods train --ray ADDRESS: one Ray task per run, on a local Ray cluster the tests start and stop."""
 
 import os
 import subprocess
@@ -7,8 +7,8 @@ import sys
 import pytest
 import ray
 
-from sb3_sbd import table
-from sb3_sbd.ray_sweep import SweepRun, report, run_on_ray
+from sb3_sbd.experiments import table
+from sb3_sbd.experiments.ray_sweep import SweepRun, report, run_on_ray
 
 TINY = ["-n", "200", "--eval-episodes", "2", "--n-evals", "1", "--verbose", "0"]
 TINY += ["--hyperparams", "learning_starts:150", "gradient_steps:2"]
@@ -27,7 +27,7 @@ def ray_cluster():
 @pytest.mark.slow
 def test_two_runs_as_ray_tasks_land_in_one_table(ray_cluster, tmp_path):
     """A second driver process sends two seeds to the cluster; both runs land where the table reads them."""
-    command = [sys.executable, "-m", "sb3_sbd.methods", "train", "rl", "AntPush-v0", "--seeds", "0", "1", *TINY]
+    command = [sys.executable, "-m", "sb3_sbd", "methods", "train", "rl", "AntPush-v0", "--seeds", "0", "1", *TINY]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
     result = subprocess.run(
         [*command, "--ray", ray_cluster], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600

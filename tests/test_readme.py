@@ -15,8 +15,8 @@ import sys
 
 import pytest
 
-from sb3_sbd import zoo, zoo_headless
-from sb3_sbd.save_util import training_progress
+from sb3_sbd.common.save_util import training_progress
+from sb3_sbd.experiments import zoo, zoo_headless
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
@@ -30,9 +30,9 @@ COVERED = {
     "rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo.yml -n 10000": (
         "test_compose.py::test_rl_zoo_trains_the_meta_policy"
     ),
-    "python -m sb3_sbd.methods list": "test_cli.py::test_python_dash_m_methods_runs_without_a_warning",
-    "python -m sb3_sbd.methods train all all -n 2000 --eval-episodes 2": "test_baselines.py::test_method_runs_end_to_end",
-    "python -m sb3_sbd.table logs/": "test_table.py::test_table_rows",
+    "python -m sb3_sbd methods list": "test_cli.py::test_python_dash_m_methods_runs_without_a_warning",
+    "python -m sb3_sbd methods train all all -n 2000 --eval-episodes 2": "test_baselines.py::test_method_runs_end_to_end",
+    "python -m sb3_sbd table logs/": "test_table.py::test_table_rows",
 }
 
 #: The tiny budget of each RL Zoo quick-start command: the README's value -> the test's.

@@ -1,4 +1,4 @@
-"""The recipe table (sb3_sbd.recipes): it covers what the configs compose, agrees with the shipped manifest, and is
+"""The recipe table (sb3_sbd.experiments.recipes): it covers what the configs compose, agrees with the shipped manifest, and is
 what the recipe command, the recipe script and the method runner train."""
 
 import os
@@ -8,11 +8,11 @@ import subprocess
 import pytest
 import yaml
 
-from sb3_sbd import methods, recipes
-from sb3_sbd.methods import TASKS, hyperparams, primitive_paths, primitive_recipe
-from sb3_sbd.primitives import read_manifest
-from sb3_sbd.recipes import DEMOS_CONFIG, RECIPES, PrimitiveRecipe, find_recipe
-from sb3_sbd.zoo import hyperparams_dir
+from sb3_sbd.composition import read_manifest
+from sb3_sbd.experiments import methods, recipes
+from sb3_sbd.experiments.methods import TASKS, hyperparams, primitive_paths, primitive_recipe
+from sb3_sbd.experiments.recipes import DEMOS_CONFIG, RECIPES, PrimitiveRecipe, find_recipe
+from sb3_sbd.experiments.zoo import hyperparams_dir
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -35,7 +35,7 @@ def test_a_run_path_in_the_recipe_layout_has_the_recipe_of_its_folder():
     assert primitive_recipe("models/mine.zip") is None
 
 
-DEMONSTRATIONS = "sb3_sbd.demonstrations.DemonstrationCallback"
+DEMONSTRATIONS = "sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback"
 
 
 @pytest.mark.parametrize("name", sorted(read_manifest()))

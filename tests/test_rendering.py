@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from sb3_sbd import rendering
+from sb3_sbd.common import rendering
 
 
 def test_no_display_and_no_choice_picks_egl_or_osmesa(monkeypatch):
@@ -29,7 +29,7 @@ def test_a_users_choice_or_a_display_is_left_alone(monkeypatch, environ):
 
 def test_import_sets_the_backend_before_mujoco_reads_it():
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")}
-    code = "import sb3_sbd, os, mujoco; print(os.environ['MUJOCO_GL'], sb3_sbd.rendering.chosen_backend)"
+    code = "import sb3_sbd, os, mujoco; print(os.environ['MUJOCO_GL'], sb3_sbd.common.rendering.chosen_backend)"
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
     assert out.split() in (["egl", "egl"], ["osmesa", "osmesa"])
 

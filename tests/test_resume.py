@@ -1,14 +1,14 @@
-"""python -m sb3_sbd.methods train --resume after a kill: finished runs skipped, a stopped one resumed from its newest
+"""python -m sb3_sbd methods train --resume after a kill: finished runs skipped, a stopped one resumed from its newest
 checkpoint, evaluated once at its end, into the table."""
 
 import pathlib
 
-from sb3_sbd import methods, table
+from sb3_sbd.experiments import methods, table
 
 # two PPO rollouts of 40 meta steps (one Ant Push episode each, T_low 5), a checkpoint after each
 TINY = ["train", "modular-sbd", "AntPush-v0", "--seeds", "0", "-n", "80", "--eval-episodes", "1", "--n-evals", "1"]
 TINY += ["--verbose", "0", "--hyperparams", "n_steps:40", "batch_size:40", "n_epochs:1"]
-TINY += ["callback:[{'sb3_sbd.checkpoints.ResumableCheckpointCallback':{'save_freq':40}}]"]
+TINY += ["callback:[{'sb3_sbd.common.checkpoints.ResumableCheckpointCallback':{'save_freq':40}}]"]
 
 
 def test_resume_continues_a_killed_run_from_its_newest_checkpoint_into_the_table(tmp_path, monkeypatch, capsys):

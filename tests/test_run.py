@@ -10,8 +10,8 @@ from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_sbd import SACSBD
-from sb3_sbd.buffers import LatentReplayBuffer
-from sb3_sbd.wrappers import LatentVecEnv
+from sb3_sbd.common.latent_env import LatentVecEnv
+from sb3_sbd.sac_sbd.buffers import LatentReplayBuffer
 
 TINY = dict(learning_starts=50, batch_size=32, buffer_size=2000, seed=0)
 

@@ -17,14 +17,14 @@ import yaml
 from toy_envs import TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive, HierarchicalSkillEnv, as_primitive
-from sb3_sbd.evaluation import primitive_training_steps
-from sb3_sbd.frozen_meta import load_meta_policy
-from sb3_sbd.primitives import shipped
-from sb3_sbd.primitives.ship import ship
-from sb3_sbd.safe_yaml import PythonTag, load_yaml, read_python_value
-from sb3_sbd.save_util import CorruptFileError, check_zip_integrity
-from sb3_sbd.table import charged_steps
-from sb3_sbd.zoo import read_run
+from sb3_sbd.analysis.evaluation import primitive_training_steps
+from sb3_sbd.common.safe_yaml import PythonTag, load_yaml, read_python_value
+from sb3_sbd.common.save_util import CorruptFileError, check_zip_integrity
+from sb3_sbd.composition import shipped
+from sb3_sbd.composition.frozen_meta import load_meta_policy
+from sb3_sbd.experiments.ship import ship
+from sb3_sbd.experiments.table import charged_steps
+from sb3_sbd.experiments.zoo import read_run
 
 
 class Touch:
@@ -101,7 +101,7 @@ def test_no_primitive_path_runs_the_payload(hostile, tmp_path):
         load()
         assert not flag.exists()
     assert (tmp_path / "shipped" / "toy" / "reach.npz").is_file()
-    config = {"env_wrapper": [{"sb3_sbd.wrappers.HierarchicalSkillEnv": {"primitives": {"a": [str(path)]}}}]}
+    config = {"env_wrapper": [{"sb3_sbd.composition.HierarchicalSkillEnv": {"primitives": {"a": [str(path)]}}}]}
     run = tmp_path / "meta_run"
     (run / "Task").mkdir(parents=True)
     (run / "Task" / "config.yml").write_text(yaml.dump(OrderedDict(config)))
@@ -278,7 +278,7 @@ def test_npz_arrays_are_bounded_before_they_are_read(tmp_path):
     ],
 )
 def test_zoo_conf_entries_that_would_run_code_are_refused(tmp_path, monkeypatch, entry, message):
-    from sb3_sbd.zoo import train
+    from sb3_sbd.experiments.zoo import train
 
     monkeypatch.chdir(tmp_path)
     entry = {key: value.replace("FLAG", str(tmp_path / "flag")) if isinstance(value, str) else value
@@ -296,7 +296,7 @@ def test_zoo_conf_entries_that_would_run_code_are_refused(tmp_path, monkeypatch,
 def test_zoo_conf_entries_rl_zoo_ships_still_read():
     import rl_zoo3.exp_manager
 
-    from sb3_sbd.zoo import check_zoo_hyperparams
+    from sb3_sbd.experiments.zoo import check_zoo_hyperparams
 
     names = {**{k: v for k, v in vars(rl_zoo3.exp_manager).items() if isinstance(v, type)}, "nn": th.nn, "th": th}
     entry = {
@@ -304,9 +304,9 @@ def test_zoo_conf_entries_rl_zoo_ships_still_read():
         "replay_buffer_class": "HerReplayBuffer",
         "normalize": "dict(norm_obs=True, norm_reward=False)",
         "monitor_kwargs": "dict(info_keywords=('is_success',))",
-        "env_wrapper": [{"sb3_sbd.wrappers.HierarchicalSkillEnv": {"skill_interval": 1}}],
-        "callback": [{"sb3_sbd.checkpoints.ResumableCheckpointCallback": {"save_freq": 10}}],
-        "policy": "sb3_sbd.policies.meta_policy.MetaPolicy",
+        "env_wrapper": [{"sb3_sbd.composition.HierarchicalSkillEnv": {"skill_interval": 1}}],
+        "callback": [{"sb3_sbd.common.checkpoints.ResumableCheckpointCallback": {"save_freq": 10}}],
+        "policy": "sb3_sbd.composition.meta_policy.MetaPolicy",
     }
     checked = check_zoo_hyperparams(entry, names, "test")
     assert checked["policy_kwargs"]["optimizer_class"] is rl_zoo3.exp_manager.RMSpropTFLike

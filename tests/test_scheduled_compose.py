@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from sb3_sbd import cli
+from sb3_sbd.experiments import cli
 
 
 def rates(out: str) -> list[float]:

@@ -11,9 +11,9 @@ import yaml
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
+from sb3_sbd.composition import shipped
 from sb3_sbd.envs.agents import get_agents
-from sb3_sbd.primitives import shipped
-from sb3_sbd.primitives.ship import HELD_OUT_PROTOCOL, NO_LATENT, effective_env_kwargs, ship, training_seconds
+from sb3_sbd.experiments.ship import HELD_OUT_PROTOCOL, NO_LATENT, effective_env_kwargs, ship, training_seconds
 
 
 @pytest.fixture
@@ -87,7 +87,9 @@ def test_ship_a_checkpoint_and_record_the_demonstrations(zoo_run, tmp_path):
     model = sb3_sbd.SACSBD.load(zoo_run / "JacoPick-v0.zip")
     model.save(zoo_run / "rl_model_100_steps.zip")
     demos = {"controller": "sb3_sbd.envs.jaco.scripted.ScriptedPick", "episodes": 200, "bc_anchor_steps": 50}
-    config = OrderedDict([("callback", [{"sb3_sbd.demonstrations.DemonstrationCallback": demos}]), ("learning_rate", 3e-5)])
+    config = OrderedDict(
+        [("callback", [{"sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback": demos}]), ("learning_rate", 3e-5)]
+    )
     (zoo_run / "JacoPick-v0" / "config.yml").write_text(yaml.dump(config))  # tagged as RL Zoo writes it
     entry = ship(zoo_run, "jaco/x", episodes=1, seed=0, out_dir=tmp_path, checkpoint="rl_model_100_steps.zip")
     assert entry["checkpoint"] == "rl_model_100_steps.zip" and entry["demonstrations"] == demos
@@ -174,7 +176,7 @@ def test_the_jaco_primitives_and_their_diversity_0_twins_are_shipped():
 
 
 def test_the_modular_configs_name_shipped_primitives():
-    from sb3_sbd.methods import TASKS, hyperparams, primitive_available, primitive_paths
+    from sb3_sbd.experiments.methods import TASKS, hyperparams, primitive_available, primitive_paths
 
     for method in ("modular", "modular-sbd"):
         for task in TASKS:

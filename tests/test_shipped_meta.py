@@ -15,12 +15,12 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import sb3_sbd
-from sb3_sbd import cli, shipped_meta, zoo
-from sb3_sbd.evaluation import bernoulli_std
-from sb3_sbd.methods import METHODS, TASKS, hierarchical_kwargs, hyperparams, load_meta_run
-from sb3_sbd.primitives import shipped
-from sb3_sbd.safe_yaml import load_yaml
-from sb3_sbd.ship_meta import env_steps, ship_meta
+from sb3_sbd.analysis.evaluation import bernoulli_std
+from sb3_sbd.common.safe_yaml import load_yaml
+from sb3_sbd.composition import shipped
+from sb3_sbd.experiments import cli, shipped_meta, zoo
+from sb3_sbd.experiments.methods import METHODS, TASKS, hierarchical_kwargs, hyperparams, load_meta_run
+from sb3_sbd.experiments.ship_meta import env_steps, ship_meta
 
 TASK, METHOD, SEED = "JacoBarMoving-v0", "modular-sbd", 3
 EVAL_SEED, EVAL_EPISODES = 5, 2
@@ -156,7 +156,7 @@ def test_unfinished_runs_are_refused(meta_run, tmp_path) -> None:
 def test_a_run_of_another_env_is_refused(meta_run, tmp_path) -> None:
     run = copy_run(meta_run, tmp_path)
     config = load_yaml(run / TASK / "config.yml")
-    config["env_wrapper"][0]["sb3_sbd.wrappers.HierarchicalSkillEnv"]["skill_interval"] = 2
+    config["env_wrapper"][0]["sb3_sbd.composition.HierarchicalSkillEnv"]["skill_interval"] = 2
     (run / TASK / "config.yml").write_text(yaml.safe_dump(config))
     with pytest.raises(ValueError, match=f"which is not the entry of {TASK} in ppo_modular.yml, ppo.yml"):
         ship_meta(run, episodes=1, out_dir=tmp_path / "out")

@@ -1,4 +1,4 @@
-"""python -m sb3_sbd.table: finished runs in RL Zoo's layout -> the paper's Table 1 and learning curves."""
+"""python -m sb3_sbd table: finished runs in RL Zoo's layout -> the paper's Table 1 and learning curves."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import pytest
 import yaml
 from gymnasium import spaces
 
-from sb3_sbd import methods, table
-from sb3_sbd.primitives import FrozenPrimitive
+from sb3_sbd.composition import FrozenPrimitive
+from sb3_sbd.experiments import methods, table
 
 
 def fake_run(
@@ -63,7 +63,7 @@ def logs(tmp_path: pathlib.Path) -> pathlib.Path:
     fake_run(root, "rl", "JacoPickPushPlace-v0", 2, [[True, True, False, False]])
     fake_run(root, "marl", "AntPush-v0", 1, [[False] * 5])
     pick, push = primitive(tmp_path / "pick.npz", 300), primitive(tmp_path / "push.npz", 500)
-    wrapper = [{"sb3_sbd.wrappers.HierarchicalSkillEnv": {"primitives": {"right": [pick, push], "left": [push]}}}]
+    wrapper = [{"sb3_sbd.composition.HierarchicalSkillEnv": {"primitives": {"right": [pick, push], "left": [push]}}}]
     fake_run(root, "modular-sbd", "JacoPickPushPlace-v0", 1, [[True] * 9 + [False]], {"env_wrapper": wrapper})
     (root / "rl" / "sac" / "JacoPickPushPlace-v0_3").mkdir()  # started, never evaluated
     (root / "rl" / "sac" / "Pendulum-v1_1").mkdir()

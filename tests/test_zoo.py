@@ -11,9 +11,9 @@ import toy_envs  # noqa: F401  (registers PointReach-v0)
 import yaml
 
 from sb3_sbd import SACSBD
-from sb3_sbd.checkpoints import latest_checkpoint
+from sb3_sbd.common.checkpoints import latest_checkpoint
 from sb3_sbd.envs import ENV_IDS
-from sb3_sbd.zoo import ZOO_ALGOS, check_train_arguments, default_config, read_entry, register_algos
+from sb3_sbd.experiments.zoo import ZOO_ALGOS, check_train_arguments, default_config, read_entry, register_algos
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
 
@@ -40,7 +40,7 @@ default: &defaults
   policy: MlpPolicy
   train_freq: [1, "episode"]
   gradient_steps: 2
-  callback: sb3_sbd.checkpoints.ResumableCheckpointCallback
+  callback: sb3_sbd.common.checkpoints.ResumableCheckpointCallback
 PointReach-v0:
   <<: *defaults
   learning_rate: !!float 1e-3
@@ -49,7 +49,7 @@ PointReach-v0:
   env_kwargs:
     max_steps: 10
   callback:
-    - sb3_sbd.demonstrations.DemonstrationCallback:
+    - sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback:
         controller: toy_envs.PointReach
         episodes: 2
 Pendulum-v1:
@@ -65,7 +65,7 @@ def test_read_entry_splits_an_entry_as_rl_zoo_does(tmp_path):
     assert entry.n_timesteps == 1000 and entry.env_kwargs == {"max_steps": 10}
     assert entry.monitor_kwargs == {"info_keywords": ("is_success",)}
     assert entry.callbacks == [
-        ("sb3_sbd.demonstrations.DemonstrationCallback", {"controller": "toy_envs.PointReach", "episodes": 2})
+        ("sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback", {"controller": "toy_envs.PointReach", "episodes": 2})
     ]
     assert entry.model_kwargs == {
         "policy": "MlpPolicy",
@@ -77,7 +77,7 @@ def test_read_entry_splits_an_entry_as_rl_zoo_does(tmp_path):
     model = SACSBD(env=gym.make("PointReach-v0", **entry.env_kwargs), **entry.model_kwargs)
     assert model.train_freq.unit.value == "episode" and model.policy.actor.latent_pi[0].out_features == 16
     default = read_entry(config, "MountainCarContinuous-v0")
-    assert default.callbacks == [("sb3_sbd.checkpoints.ResumableCheckpointCallback", {})], "the default entry"
+    assert default.callbacks == [("sb3_sbd.common.checkpoints.ResumableCheckpointCallback", {})], "the default entry"
     assert default.model_kwargs["gradient_steps"] == 2 and default.env_kwargs == default.monitor_kwargs == {}
     with pytest.raises(ValueError, match=r"The entry of Pendulum-v1 in .* sets normalize: train it with rl_zoo3 train"):
         read_entry(config, "Pendulum-v1")
@@ -143,7 +143,7 @@ def test_resumed_run_refuses_what_the_constructor_refuses(tmp_path):
 
 def test_rl_zoo_trains_a_primitive_without_z_with_the_default_config(tmp_path, monkeypatch):
     """The Modular primitives as the reference trains them: `--hyperparams latent_dim:0 diversity_coef:0.0`."""
-    from sb3_sbd.zoo import train
+    from sb3_sbd.experiments.zoo import train
 
     monkeypatch.chdir(tmp_path)
     argv = ["--algo", "sac_sbd", "--env", "Pendulum-v1", "-n", "200", "-f", "logs", "--seed", "0"]

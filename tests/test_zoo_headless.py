@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import pytest
 
 import sb3_sbd_zoo_hook
-from sb3_sbd import zoo_headless
+from sb3_sbd.experiments import zoo_headless
 
 
 def zoo_cli(monkeypatch, script: str, *argv: str) -> None:

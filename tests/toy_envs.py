@@ -10,8 +10,8 @@ from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_sbd.common.latent_space import HybridBox
 from sb3_sbd.envs.agents import AgentLayout
-from sb3_sbd.latent_space import HybridBox
 
 
 class HybridBandit(gym.Env):

@@ -73,7 +73,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.error import ResetNeeded
 from gymnasium.spaces import Box
 
-from sb3_sbd.checks import check_count, check_real
+from sb3_sbd.common.checks import check_count, check_real
 from sb3_sbd.envs.agents import AgentLayout, check_layout
 
 #: The largest render width or height accepted (pixels)
@@ -176,7 +176,7 @@ class MultiAgentMujocoEnv(MujocoEnv, utils.EzPickle):
         check_count(width, "width", where, maximum=MAX_RENDER_SIZE)
         check_count(height, "height", where, maximum=MAX_RENDER_SIZE)
         if render_mode == "human":
-            from sb3_sbd.rendering import has_display
+            from sb3_sbd.common.rendering import has_display
 
             if not has_display():  # GLFW would abort the process
                 raise ValueError(

@@ -8,7 +8,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sb3_sbd.checks import check_real, is_real
+from sb3_sbd.common.checks import check_real, is_real
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.envs.ant import scene
 from sb3_sbd.envs.ant.scene import AntHandle

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from gymnasium import utils
 
-from sb3_sbd.checks import check_flag, check_real
+from sb3_sbd.common.checks import check_flag, check_real
 from sb3_sbd.envs.agents import AgentLayout
 from sb3_sbd.envs.ant.base import AntEnv
 

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from gymnasium import utils
 
-from sb3_sbd.checks import check_real
+from sb3_sbd.common.checks import check_real
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.envs.jaco.task import JacoTaskEnv, Observed, check_arm, grip_position
 

@@ -21,7 +21,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from sb3_sbd.checks import positive_int
+from sb3_sbd.common.checks import positive_int
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.envs.jaco.pick import JacoPickEnv
 from sb3_sbd.envs.jaco.scripted import ScriptedPick

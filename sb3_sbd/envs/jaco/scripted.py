@@ -6,7 +6,7 @@ least squares on a scratch copy of the state, within the joint ranges, the hand 
 orientation), and a PD law plus the model's bias forces (gravity, Coriolis) gives the torques, clipped to the
 motors. A task script is a short schedule of such targets and finger commands. The scripts read the
 simulator state (privileged information) through the unwrapped env. Each controller follows the interface of
-:class:`sb3_sbd.demonstrations.DemonstrationCallback`: ``controller(env)``, ``reset()`` after each
+:class:`sb3_sbd.sac_sbd.demonstrations.DemonstrationCallback`: ``controller(env)``, ``reset()`` after each
 ``env.reset``, ``controller(obs) -> action``.
 """
 
@@ -18,8 +18,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from sb3_sbd.common.episodes import run_episode
 from sb3_sbd.envs.jaco import bar_moving, scene
-from sb3_sbd.episodes import run_episode
 
 FINGERS_OPEN = -1.0
 FINGERS_CLOSED = 1.0

@@ -1,0 +1,491 @@
+"""
+The six methods of Lee, Yang, Lim, "Learning to Coordinate Manipulation Skills via Skill Behavior Diversification",
+ICLR 2020, on its three composite tasks, run through RL Zoo: one hyperparameter file per method, one entry per task.
+
+Each run is ``rl_zoo3 train --algo <algo> --env <task> -conf hyperparams/<file> -f <logs>/<method> --seed <seed>``,
+so runs land where RL Zoo puts them: ``<logs>/<method>/<algo>/<task>_<n>/``. This module only checks the names,
+checks that a modular method's primitives exist (a method and task without them is skipped: the rest runs, then it
+says how to make them and exits with 2), and chooses the evaluation schedule that ``python -m sb3_sbd table`` reads
+(the last evaluation is the final policy's)::
+
+    python -m sb3_sbd methods list
+    python -m sb3_sbd methods train rl-sbd AntPush-v0 --seeds 0 1 2
+    python -m sb3_sbd methods train all all -n 20000 --eval-episodes 10     # a quick pass over everything
+    python -m sb3_sbd methods train all all -n 20000 --eval-episodes 10 --resume   # after a Ctrl-C: the rest
+    python -m sb3_sbd methods primitives modular-sbd JacoPickPushPlace-v0  # trains the primitives it needs
+    python -m sb3_sbd methods train all all --seeds 0 1 2 --ray auto       # one Ray task per run (experiments.ray_sweep)
+
+``train`` says before each run which of how many it is and, after the first, about how long the rest will take.
+Ctrl-C stops the whole sweep, not only the run it is in: RL Zoo saves that run's model (and, where its yml has a
+:class:`~sb3_sbd.common.checkpoints.ResumableCheckpointCallback`, a checkpoint), and the runner says how to go on:
+the same command with ``--resume`` skips the runs that finished and resumes the interrupted one from its newest
+checkpoint (a run without checkpoints starts again). With ``--ray`` the runs go to Ray as tasks, the same
+``--resume`` applying to each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import yaml
+
+from sb3_sbd.common.checkpoints import checkpoint_steps, latest_checkpoint
+from sb3_sbd.common.checks import positive_int
+from sb3_sbd.common.safe_yaml import load_yaml
+from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
+from sb3_sbd.composition.shipped import shipped_primitives
+from sb3_sbd.experiments.ray_sweep import SweepRun, report, run_on_ray
+from sb3_sbd.experiments.recipes import PrimitiveRecipe, command_line, find_recipe, log_folder, name_of_folder
+from sb3_sbd.experiments.zoo import hyperparams_dir, read_run
+from sb3_sbd.experiments.zoo import train as zoo_train
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+
+#: The paper's composite tasks, in the order of its Table 1.
+TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
+
+
+@dataclass(frozen=True)
+class Method:
+    """
+    One of the paper's methods, as RL Zoo runs it.
+
+    :param label: the name in the paper's Table 1
+    :param algo: RL Zoo's ``--algo``
+    :param config: the hyperparameter file in ``hyperparams/``
+    """
+
+    label: str
+    algo: str
+    config: str
+
+    @property
+    def config_path(self) -> pathlib.Path:
+        return hyperparams_dir() / self.config
+
+
+#: The paper's methods by the name the runner takes (also the folder of their runs), in Table 1's order.
+METHODS = {
+    "rl": Method("RL", "sac", "sac_rl.yml"),
+    "marl": Method("MARL", "sac", "sac_marl.yml"),
+    "rl-sbd": Method("RL-SBD", "joint_sbd", "joint_sbd.yml"),
+    "marl-sbd": Method("MARL-SBD", "joint_sbd", "joint_sbd_marl.yml"),
+    "modular": Method("Modular", "ppo", "ppo_modular.yml"),
+    "modular-sbd": Method("Modular-SBD", "ppo", "ppo.yml"),
+}
+
+
+def get_method(name: str) -> Method:
+    """The method of that runner name; an unknown name raises ``ValueError`` listing the valid ones."""
+    if name not in METHODS:
+        raise ValueError(f"Unknown method {name!r}; valid methods: {', '.join(METHODS)}")
+    return METHODS[name]
+
+
+def check_task(task: str) -> str:
+    """The task id itself; an unknown one raises ``ValueError`` listing the valid ones."""
+    if task not in TASKS:
+        raise ValueError(f"Unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
+    return task
+
+
+def expand(names: Iterable[str], valid: Sequence[str]) -> list[str]:
+    """Names with ``all`` replaced by every valid one."""
+    out: list[str] = []
+    for name in names:
+        out += list(valid) if name == "all" else [name]
+    return out
+
+
+def hyperparams(method: str, task: str) -> dict[str, Any]:
+    """The yml entry of a method on a task."""
+    entry = yaml.safe_load(get_method(method).config_path.read_text())[check_task(task)]
+    return dict(entry)
+
+
+def hierarchical_kwargs(entry: dict[str, Any]) -> dict[str, Any]:
+    """The arguments a yml entry gives its ``HierarchicalSkillEnv`` wrapper ({} for non-modular methods)."""
+    wrappers = entry.get("env_wrapper") or []
+    for wrapper in wrappers if isinstance(wrappers, list) else [wrappers]:
+        if isinstance(wrapper, dict):
+            (name, kwargs), *_ = wrapper.items()
+            if name.endswith("HierarchicalSkillEnv"):
+                return dict(kwargs)
+    return {}
+
+
+def primitive_paths(entry: dict[str, Any]) -> list[str]:
+    """The primitives (paths or shipped names) a yml entry's ``HierarchicalSkillEnv`` is given, each once."""
+    primitives = hierarchical_kwargs(entry).get("primitives", {})
+    return list(dict.fromkeys(path for skills in primitives.values() for path in skills))
+
+
+def primitive_available(primitive: str) -> bool:
+    """Whether a primitive is a file on disk or the name of a shipped one (see :func:`sb3_sbd.shipped_primitives`)."""
+    return pathlib.Path(primitive).is_file() or primitive in shipped_primitives()
+
+
+def primitive_recipe(path: str | pathlib.Path) -> tuple[PrimitiveRecipe, pathlib.Path] | None:
+    """
+    The recipe of a primitive a yml file names and the folder its runs go to: for the name of a shipped primitive
+    (``ant/up``) its recipe and :func:`sb3_sbd.experiments.recipes.log_folder` (``logs/primitives/ant-up``); for a path of that
+    layout (``logs/primitives/ant-up/sac_sbd/...``) the recipe of its folder and the folder; else None.
+    """
+    recipe = find_recipe(str(path))
+    if recipe is not None:
+        return recipe, log_folder(str(path))
+    parts = pathlib.Path(path).parts
+    if "primitives" not in parts[:-1]:
+        return None
+    i = parts.index("primitives") + 1
+    recipe = find_recipe(name_of_folder(parts[i]))
+    return None if recipe is None else (recipe, pathlib.Path(*parts[: i + 1]))
+
+
+def primitive_command(path: str | pathlib.Path) -> str | None:
+    """
+    How to make the primitive a yml file names (see :func:`primitive_recipe`): the ``rl_zoo3 train`` command, and
+    for a shipped name the ``ship`` command after it; None without a recipe.
+    """
+    found = primitive_recipe(path)
+    if found is None:
+        return None
+    recipe, folder = found
+    command = recipe.command(folder)
+    if find_recipe(str(path)) is not None:
+        command += f", then python -m sb3_sbd ship {folder}/sac_sbd/{recipe.env_id}_1 --name {path}"
+    return command
+
+
+def missing_primitives(method: str, task: str) -> list[str]:
+    """The primitives a method needs on a task that are not on disk (relative paths: from the working directory)."""
+    return [path for path in primitive_paths(hyperparams(method, task)) if not primitive_available(path)]
+
+
+def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -> str:
+    commands = {path: primitive_command(path) for path in missing}
+    lines = [f"{get_method(method).label} on {task} needs primitives that do not exist: {', '.join(missing)}."]
+    if any(commands.values()):
+        lines.append(f"Make them with `python -m sb3_sbd methods primitives {method} {task}`, which runs:")
+        lines += [f"  {command}" for command in dict.fromkeys(c for c in commands.values() if c)]
+    lines += [f"  {path}: train a SACSBD primitive for this agent and save it there" for path, c in commands.items() if not c]
+    return "\n".join(lines)
+
+
+def train_argv(
+    method: str,
+    task: str,
+    seed: int,
+    log_folder: str | pathlib.Path,
+    n_timesteps: int | None = None,
+    eval_episodes: int = 100,
+    n_evals: int = 10,
+) -> list[str]:
+    """
+    The ``rl_zoo3 train`` arguments of one run: ``n_evals`` evaluations of ``eval_episodes`` deterministic episodes,
+    evenly spaced, the last at the end of training.
+
+    :param method: runner name of the method
+    :param task: composite task id
+    :param seed: the run's seed
+    :param log_folder: root of the runs (the method's runs go to ``<log_folder>/<method>``)
+    :param n_timesteps: training steps (default: the yml's budget; meta steps for the modular methods)
+    :param eval_episodes: episodes of each evaluation (the paper: 100)
+    :param n_evals: evaluations per run
+    """
+    spec = get_method(method)
+    steps = int(n_timesteps or hyperparams(method, task)["n_timesteps"])
+    argv = ["--algo", spec.algo, "--env", check_task(task), "-conf", str(spec.config_path)]
+    argv += ["-f", str(pathlib.Path(log_folder) / method), "--seed", str(seed)]
+    argv += ["--eval-episodes", str(eval_episodes), "--eval-freq", str(max(1, steps // max(1, n_evals)))]
+    return [*argv, "-n", str(steps)] if n_timesteps else argv
+
+
+def load_meta_run(
+    run_dir: str | pathlib.Path, model_file: str | None = None
+) -> tuple[str, Callable[[gym.Env], gym.Env], FrozenMetaPolicy]:
+    """
+    The env id, the env wrapper (from the run's own RL Zoo config) and the deterministic meta policy of a finished
+    run of a modular method, e.g. ``logs/modular-sbd/ppo/JacoPickPushPlace-v0_1``, with the observation
+    normalisation of its ``<env>/vecnormalize.pkl`` (the statistics at the end of training; a checkpoint named by
+    ``model_file`` has its own, ``<checkpoint>.vecnormalize.pkl`` beside it, where it has them): its ``predict``
+    takes the raw observations of ``wrapper(gym.make(env_id))``. Both
+    files are unpickled (``PPO.load``, the VecNormalize object): for runs you trust (docs/safety.md);
+    ``save_meta_policy`` turns the result into a weights-only file (``.save``).
+
+    :param run_dir: the run folder
+    :param model_file: a model file of the run other than its final ``<env>.zip`` (e.g. ``best_model.zip``)
+    :raises ValueError: when the final model did not reach its training target (an interrupted run)
+    """
+    import pickle
+
+    from rl_zoo3.utils import get_wrapper_class
+    from stable_baselines3 import PPO
+
+    run = read_run(run_dir, model_file)
+    if model_file is None:
+        run.check_finished()
+    wrapper = get_wrapper_class(run.config)
+    if wrapper is None:
+        raise ValueError(f"{run_dir} is not a run of a modular method: its config has no env_wrapper")
+    model = PPO.load(run.model, device="cpu")
+    stats_file = run.model.with_suffix(".vecnormalize.pkl")  # a checkpoint's (sb3_sbd.common.checkpoints)
+    if model_file is None or not stats_file.is_file():
+        stats_file = pathlib.Path(run_dir) / run.env_id / "vecnormalize.pkl"
+    vec_normalize = None
+    if stats_file.is_file():
+        with stats_file.open("rb") as f:
+            vec_normalize = pickle.load(f)  # a VecNormalize without its envs, as VecNormalize.load reads it
+    metadata = {"env": run.env_id, "source": str(run.model)}
+    return run.env_id, wrapper, freeze_meta_policy(model, vec_normalize, metadata)
+
+
+def run_steps(method: str, task: str, n_timesteps: int | None = None) -> int:
+    """The steps a run of the method on the task trains for (``n_timesteps``, else the yml's budget)."""
+    return int(n_timesteps or hyperparams(method, task)["n_timesteps"])
+
+
+def run_folders(log_folder: str | pathlib.Path, method: str, task: str, seed: int) -> list[pathlib.Path]:
+    """
+    The RL Zoo run folders of a method on a task with that seed under a runner's log folder
+    (``<log_folder>/<method>/<algo>/<task>_<n>``, the seed read from ``<task>/args.yml``), oldest first.
+    """
+    algo_dir = pathlib.Path(log_folder) / method / get_method(method).algo
+    found = []
+    for folder in algo_dir.glob(f"{task}_*") if algo_dir.is_dir() else []:
+        args_file = folder / task / "args.yml"
+        suffix = folder.name.removeprefix(f"{task}_")
+        if not suffix.split("_")[0].isdigit() or not args_file.is_file():
+            continue
+        try:
+            args = dict(load_yaml(args_file))
+        except (ValueError, TypeError):
+            continue
+        if args.get("seed") == seed:
+            found.append(folder)
+    return sorted(found, key=lambda folder: int(folder.name.removeprefix(f"{task}_").split("_")[0]))
+
+
+def finished_run(folders: Sequence[pathlib.Path], steps: int) -> pathlib.Path | None:
+    """The first of these run folders whose final model reached ``steps`` (its training target), or None."""
+    for folder in folders:
+        try:
+            run = read_run(folder)
+        except (FileNotFoundError, ValueError):
+            continue
+        if run.finished and run.target == steps:
+            return folder
+    return None
+
+
+def resume_point(folders: Sequence[pathlib.Path]) -> pathlib.Path | None:
+    """The newest checkpoint of these run folders (the last folder that has one), or None."""
+    for folder in reversed(folders):
+        if (checkpoint := latest_checkpoint(folder)) is not None:
+            return checkpoint
+    return None
+
+
+def resume_argv(checkpoint: pathlib.Path, target: int) -> list[str]:
+    """
+    The arguments that resume a run from a checkpoint: ``-i`` and one evaluation at the end of the steps left
+    (RL Zoo's evaluation callback counts from 0 in the resumed process, so the run's ``--eval-freq`` would skip it),
+    the one ``python -m sb3_sbd table`` reads.
+    """
+    return ["-i", str(checkpoint), "--eval-freq", str(max(1, target - checkpoint_steps(checkpoint)))]
+
+
+def _duration(seconds: float) -> str:
+    minutes = round(seconds / 60)
+    return f"{seconds:.0f} s" if seconds < 90 else f"{minutes} min" if minutes < 90 else f"{seconds / 3600:.1f} h"
+
+
+class _StopOnCtrlC:
+    """
+    Within the block, Ctrl-C (SIGINT) raises ``KeyboardInterrupt`` as usual, which RL Zoo catches to save the run,
+    and is remembered, so that the caller stops the sweep instead of starting the next run.
+    """
+
+    def __init__(self) -> None:
+        self.interrupted = False
+        self._previous: Any = None
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        self.interrupted = True
+        raise KeyboardInterrupt
+
+    def __enter__(self) -> _StopOnCtrlC:
+        try:
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        except ValueError:  # not the main thread: signals stay as they are
+            self._previous = None
+        return self
+
+    def __exit__(self, kind: Any, value: Any, traceback: Any) -> bool:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        if kind is KeyboardInterrupt:  # outside RL Zoo's learn (building the envs): the same stop
+            self.interrupted = True
+            return True
+        return False
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m sb3_sbd methods", description=__doc__.split("\n\n")[0].strip())
+    commands = parser.add_subparsers(dest="command", required=True)
+    commands.add_parser("list", help="the methods, their RL Zoo algorithm and config, and the tasks")
+    for name, help_ in (
+        ("train", "train methods on tasks through RL Zoo (extra arguments go to rl_zoo3 train)"),
+        ("primitives", "train the missing primitives a modular method needs on a task"),
+    ):
+        sub = commands.add_parser(name, help=help_)
+        sub.add_argument("method", help=f"one of {', '.join(METHODS)}, or all")
+        sub.add_argument("task", help=f"one of {', '.join(TASKS)}, or all")
+        sub.add_argument(
+            "-n", "--n-timesteps", type=positive_int, default=None, help="training steps (default: the yml's budget)"
+        )
+    commands.choices["primitives"].add_argument(
+        "-params", "--hyperparams", nargs="+", default=[], help="key:value settings for rl_zoo3, after the recipe's"
+    )
+    train = commands.choices["train"]
+    train.add_argument("--seeds", type=int, nargs="+", default=[0], help="one run per seed")
+    train.add_argument("-f", "--log-folder", default="logs", help="root of the runs: <log-folder>/<method>/<algo>/<task>_<n>")
+    train.add_argument("--eval-episodes", type=positive_int, default=100, help="deterministic episodes per evaluation")
+    train.add_argument("--n-evals", type=positive_int, default=10, help="evaluations per run, the last at the end of training")
+    train.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the runs that finished (same method, task, seed and steps under the log folder) and resume an "
+        "interrupted one from its newest checkpoint: the same command again after a Ctrl-C",
+    )
+    train.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run each (method, task, seed) as a Ray task: on a local Ray instance, or on the cluster at ADDRESS (auto, "
+        "<head>:6379, ray://<head>:10001); the log folder must be at the same path on every node",
+    )
+    train.add_argument("--ray-cpus", type=float, default=1.0, help="CPUs each Ray task asks for")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args, zoo_args = build_parser().parse_known_args(argv)
+    if args.command == "list":
+        for name, spec in METHODS.items():
+            print(f"{name:12s} {spec.label:12s} --algo {spec.algo:10s} -conf {spec.config_path}")
+        print("tasks:", ", ".join(TASKS))
+        return 0
+    try:
+        methods = expand([args.method], list(METHODS))
+        tasks = [check_task(t) for t in expand([args.task], TASKS)]
+        for method in methods:
+            get_method(method)
+    except ValueError as e:
+        print(e, file=sys.stderr)
+        return 2
+    if args.command == "primitives":
+        for method in methods:
+            for task in tasks:
+                for path in missing_primitives(method, task):
+                    found = primitive_recipe(path)
+                    if found is None:
+                        print(f"{path} is not a path of a recipe (experiments.recipes): train it yourself", file=sys.stderr)
+                        return 2
+                    steps = ["-n", str(args.n_timesteps)] if args.n_timesteps else []
+                    run = [*found[0].train_argv(found[1], hyperparams=args.hyperparams), *steps, *zoo_args]
+                    print(command_line(run))
+                    zoo_train(run)
+                    if find_recipe(path) is not None:  # a shipped name: composition finds it once it is shipped
+                        print(f"Ship it: python -m sb3_sbd ship {found[1]}/sac_sbd/{found[0].env_id}_<n> --name {path}")
+        return 0
+    missing = {(m, t): paths for m in methods for t in tasks if (paths := missing_primitives(m, t))}
+    if missing:
+        skipped = ", ".join(f"{get_method(m).label} on {t}" for m, t in missing)
+        print(f"Skipping {skipped}: primitives missing (how to make them is printed at the end)", file=sys.stderr)
+    planned = [(m, t, seed) for m in methods for t in tasks if (m, t) not in missing for seed in args.seeds]
+    status = 0
+    if args.ray is not None:
+        status = report(run_on_ray(ray_runs(planned, args, zoo_args), args.ray or None, args.ray_cpus))
+    elif sweep(planned, args, zoo_args):
+        return 130
+    if missing:
+        print("\n".join(missing_primitives_message(m, t, paths) for (m, t), paths in missing.items()), file=sys.stderr)
+        return 2
+    return status
+
+
+def ray_runs(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo_args: Sequence[str]) -> list[SweepRun]:
+    """
+    The planned runs as Ray tasks (:mod:`sb3_sbd.experiments.ray_sweep`): with an absolute log folder and RL Zoo's ``--uuid``,
+    since Ray tasks may start in another folder, several at once; with ``--resume`` the finished runs are left out
+    and an interrupted one resumes from its newest checkpoint, as in :func:`sweep`.
+    """
+    log_folder = os.path.abspath(args.log_folder)
+    runs = []
+    for method, task, seed in planned:
+        folders = run_folders(log_folder, method, task, seed) if args.resume else []
+        if args.resume and (done := finished_run(folders, run_steps(method, task, args.n_timesteps))) is not None:
+            print(f"{get_method(method).label} on {task}, seed {seed}: finished already in {done}, skipped")
+            continue
+        run = train_argv(method, task, seed, log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
+        if (checkpoint := resume_point(folders) if args.resume else None) is not None:
+            run += resume_argv(checkpoint, run_steps(method, task, args.n_timesteps))
+        runs.append(SweepRun(method, task, seed, (*run, *zoo_args, "--uuid")))
+    return runs
+
+
+def sweep(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo_args: Sequence[str]) -> bool:
+    """
+    Run the planned (method, task, seed) runs one after the other, each announced with its place in the sweep and,
+    after the first, an estimate of the time left; return whether Ctrl-C stopped the sweep (then say how to go on).
+    """
+    steps = [run_steps(m, t, args.n_timesteps) for m, t, _ in planned]
+    print(f"{len(planned)} run{'s' * (len(planned) != 1)}, {sum(steps):,} steps in all (meta steps for the modular methods)")
+    spent, trained = 0.0, 0
+    for k, ((method, task, seed), n) in enumerate(zip(planned, steps, strict=True), 1):
+        label = f"run {k} of {len(planned)}: {get_method(method).label} on {task}, seed {seed}, {n:,} steps"
+        folders = run_folders(args.log_folder, method, task, seed) if args.resume else []
+        if args.resume and (done := finished_run(folders, n)) is not None:
+            print(f"{label}: finished already in {done}, skipped")
+            continue
+        run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
+        checkpoint = resume_point(folders) if args.resume else None
+        if checkpoint is not None:
+            run += resume_argv(checkpoint, n)
+        left = sum(steps[k - 1 :])
+        estimate = f"; about {_duration(spent / trained * left)} left at the speed so far" if trained else ""
+        print(f"{label}{' (resumed from ' + str(checkpoint) + ')' if checkpoint else ''}{estimate}", flush=True)
+        print(command_line([*run, *zoo_args]))
+        start = time.monotonic()
+        with _StopOnCtrlC() as ctrl_c:
+            zoo_train([*run, *zoo_args])
+        if ctrl_c.interrupted:
+            latest = run_folders(args.log_folder, method, task, seed)[-1:]
+            where = f" in {latest[0]}" if latest else ""
+            saved = resume_point(latest) if latest else None
+            then = f"resumes it from {saved}" if saved else "starts it again (its yml saves no checkpoint)"
+            print(
+                f"\nStopped by Ctrl-C in {label}{where}. {k - 1} run(s) before it finished. The same command with "
+                f"--resume skips the finished runs, {then}, and runs the {len(planned) - k} after it.",
+                file=sys.stderr,
+            )
+            return True
+        spent += time.monotonic() - start
+        trained += n
+    return False
+
+
+if __name__ == "__main__":
+    sys.exit(main())
