@@ -44,9 +44,9 @@ def test_unknown_command_is_refused(capsys):
     assert "invalid choice: 'tabel'" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize(("module", "argv"), [("sb3_sbd", ["--help"]), ("sb3_sbd.ship", ["--help"])])
+@pytest.mark.parametrize(("module", "argv"), [("sb3_sbd", ["--help"]), ("sb3_sbd.experiments.ship", ["--help"])])
 def test_python_dash_m(module, argv, monkeypatch, capsys):
-    """``python -m sb3_sbd`` and the old ``python -m sb3_sbd ship``, run as the interpreter runs them."""
+    """``python -m sb3_sbd`` and a command's module (``python -m sb3_sbd.experiments.ship``), as the interpreter runs them."""
     monkeypatch.setattr(sys, "argv", [module, *argv])
     with pytest.raises(SystemExit) as exit_:
         runpy.run_module(module, run_name="__main__")
@@ -94,7 +94,7 @@ def test_lazy_public_names_are_the_modules_own():
 
 def test_api_reference_is_what_the_docstrings_give():
     """docs/api.md is generated from the docstrings of sb3_sbd.__all__; regenerate it when they change."""
-    from sb3_sbd.experiments.diagnostics import api_reference
+    from sb3_sbd.tools import api_reference
 
     text = api_reference.build_reference()
     import sb3_sbd
@@ -107,7 +107,7 @@ def test_api_reference_is_what_the_docstrings_give():
 
 
 def test_api_reference_refuses_an_undocumented_name(monkeypatch):
-    from sb3_sbd.experiments.diagnostics import api_reference
+    from sb3_sbd.tools import api_reference
 
     def undocumented(x: int) -> int:
         return x
