@@ -29,6 +29,7 @@ from sb3_sbd.analysis.callbacks import mean_pairwise_distance
 from sb3_sbd.common.episodes import Episode, run_episode
 from sb3_sbd.composition.frozen import FrozenPrimitive
 from sb3_sbd.sac_sbd.discriminator import LOG_PROB_CLAMP, gaussian_log_prob, gaussian_parameters
+from sb3_sbd.sac_sbd.sac_sbd import SACSBD
 
 #: per-agent observation layout of the Jaco envs (docs/envs_jaco.md): arm 18, hand 13 (position first), object 13
 JACO_HAND, JACO_OBJECT = slice(18, 21), slice(31, 34)
@@ -504,8 +505,6 @@ class HeldOutDiversityCallback(BaseCallback):
         self._next = eval_freq
 
     def _init_callback(self) -> None:
-        from sb3_sbd.sac_sbd.sac_sbd import SACSBD
-
         if not isinstance(self.model, SACSBD):
             raise TypeError(f"HeldOutDiversityCallback needs a SACSBD model, got {type(self.model).__name__}")
         self.idle = self.model.latent_dim == 0

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import pathlib
-from typing import TYPE_CHECKING
 
 from sb3_sbd.composition.frozen import FrozenPrimitive
 from sb3_sbd.composition.shipped import load_primitive, shipped_primitives
-
-if TYPE_CHECKING:
-    from sb3_sbd.sac_sbd.sac_sbd import SACSBD
+from sb3_sbd.sac_sbd.sac_sbd import SACSBD
 
 
 def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> FrozenPrimitive:
@@ -19,9 +16,6 @@ def as_primitive(primitive: str | pathlib.Path | SACSBD | FrozenPrimitive) -> Fr
     :func:`sb3_sbd.shipped_primitives`; a string that names one is never read as a local file), a SACSBD model, or
     a frozen primitive.
     """
-    # imported here: sb3_sbd.sac_sbd imports sb3_sbd.composition, whose HierarchicalSkillEnv imports this package
-    from sb3_sbd.sac_sbd.sac_sbd import SACSBD
-
     if isinstance(primitive, FrozenPrimitive):
         return primitive
     if isinstance(primitive, SACSBD):

@@ -31,6 +31,8 @@ from typing import Any
 
 import optuna
 
+from sb3_sbd.composition.meta_policy import MetaPolicy
+
 Sampler = Callable[[optuna.Trial, int, int, dict], dict[str, Any]]
 Converter = Callable[[dict[str, Any]], dict[str, Any]]
 
@@ -100,8 +102,6 @@ def convert_meta_ppo_params(params: dict[str, Any], n_envs: int = 1) -> dict[str
 
 def is_meta_policy(policy: Any) -> bool:
     """Whether a yml entry's ``policy`` (a class, or its dotted name) is sb3-sbd's :class:`MetaPolicy` or a subclass."""
-    from sb3_sbd.composition.meta_policy import MetaPolicy
-
     if isinstance(policy, str):
         return policy.rsplit(".", 1)[-1] == MetaPolicy.__name__ and policy.startswith("sb3_sbd.")
     return isinstance(policy, type) and issubclass(policy, MetaPolicy)

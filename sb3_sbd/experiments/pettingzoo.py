@@ -35,6 +35,7 @@ except ImportError as e:  # an optional extra
 
 from sb3_sbd.composition.hierarchical import HierarchicalSkillEnv
 from sb3_sbd.envs.agents import AgentLayout, get_agents
+from sb3_sbd.experiments.composed_env import make_composed_env
 
 Observation = Literal["agent", "shared"]
 
@@ -319,8 +320,6 @@ def composed_parallel_env(
     :raises FileNotFoundError: when the entry's primitives are neither shipped nor on disk
     :raises ValueError: for a task or method that is not one of the paper's modular ones
     """
-    from sb3_sbd.experiments.composed_env import make_composed_env
-
     _check_observation(observation)
     return ComposedParallelEnv(make_composed_env(task, method, render_mode=render_mode), observation)
 
