@@ -17,11 +17,13 @@ import pytest
 import torch as th
 import yaml
 from stable_baselines3 import PPO, SAC
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from toy_envs import TwoPointReach
 
 from sb3_sbd import SACSBD, FrozenPrimitive
 from sb3_sbd.composition import shipped
+from sb3_sbd.composition.meta_policy import META_NET_ARCH
 from sb3_sbd.envs import get_meta_obs_indices
 from sb3_sbd.experiments import cli, methods
 from sb3_sbd.experiments.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
@@ -478,3 +480,71 @@ def test_ctrl_c_stops_the_whole_sweep_and_resume_runs_the_rest(tmp_path, monkeyp
     checkpoint = "logs/rl/sac/JacoBarMoving-v0_2/checkpoint_30_steps.zip"
     assert trained[0][-4:] == ["-i", checkpoint, "--eval-freq", "70"], "seed 1 resumes, evaluated once at its end"
     assert "-i" not in trained[1], "seed 2 starts from scratch"
+
+
+class BothLevels(VecEnvWrapper):
+    """The env stepped as JointSBD's ``collect_rollouts`` steps it (both levels), for SB3's own rollout loop."""
+
+    def __init__(self, venv: VecEnv, model: JointSBD) -> None:
+        super().__init__(venv)
+        self.model = model
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()  # type: ignore[return-value]
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.actions = actions
+
+    def step_wait(self):
+        return self.model._step_both_levels(self.venv, self.actions)
+
+
+def test_joint_rollout_is_sb3s_with_both_levels_stepping(monkeypatch) -> None:
+    """
+    JointSBD.collect_rollouts copies OffPolicyAlgorithm.collect_rollouts to step both levels: run SB3's own loop
+    on an env that steps both levels and the training must be the same, so that a change of SB3's loop fails here.
+    """
+    models = [joint(skill_interval=3, meta_kwargs={"n_steps": 5, "batch_size": 5, "n_epochs": 1}) for _ in range(2)]
+
+    def sb3_rollout(env, callback, train_freq, replay_buffer, action_noise=None, learning_starts=0, log_interval=None):
+        models[1].update_observation_statistics()  # SACSBD's addition, before the rollout
+        return OffPolicyAlgorithm.collect_rollouts(
+            models[1],
+            BothLevels(env, models[1]),
+            callback,
+            train_freq,
+            replay_buffer,
+            action_noise,
+            learning_starts,
+            log_interval,
+        )
+
+    monkeypatch.setattr(models[1], "collect_rollouts", sb3_rollout)
+    for model in models:
+        th.manual_seed(1)  # the meta policy samples z from the global generators
+        np.random.seed(1)
+        model.learn(100)
+    ours, sb3 = (model.replay_buffer for model in models)
+    assert ours.pos == sb3.pos == 100
+    for field in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        np.testing.assert_array_equal(getattr(ours, field), getattr(sb3, field), err_msg=field)
+    assert (models[0].num_timesteps, models[0]._episode_num) == (models[1].num_timesteps, models[1]._episode_num) == (100, 5)
+    for name, parameters in models[0].get_parameters().items():
+        for key, value in parameters.items():
+            if isinstance(value, th.Tensor):
+                assert th.equal(value, models[1].get_parameters()[name][key]), (name, key)
+
+
+def test_joint_meta_is_the_ppo_sb3_builds_on_an_env_of_its_spaces() -> None:
+    """The meta PPO is built without an env through PPO's private ``_setup_model``: it must be PPO's own model."""
+    model = joint(meta_kwargs={"n_steps": 7, "batch_size": 7, "n_epochs": 3, "learning_rate": 1e-3})
+    spaces_env = gym.Env()
+    spaces_env.observation_space, spaces_env.action_space = model.meta.observation_space, model.meta.action_space
+    policy_kwargs = {"net_arch": dict(META_NET_ARCH), "activation_fn": th.nn.ReLU}
+    sb3 = PPO("MlpPolicy", DummyVecEnv([lambda: spaces_env]), n_steps=7, batch_size=7, n_epochs=3, learning_rate=1e-3,
+              policy_kwargs=policy_kwargs, seed=0, device=model.device)  # fmt: skip
+    assert (model.meta.n_envs, model.meta.n_steps, model.meta.batch_size) == (sb3.n_envs, sb3.n_steps, sb3.batch_size)
+    assert model.meta.rollout_buffer.buffer_size == sb3.rollout_buffer.buffer_size
+    assert model.meta.lr_schedule(0.5) == sb3.lr_schedule(0.5) and model.meta.clip_range(0.5) == sb3.clip_range(0.5)
+    ours, theirs = model.meta.policy.state_dict(), sb3.policy.state_dict()
+    assert ours.keys() == theirs.keys() and all(th.equal(ours[key], theirs[key]) for key in ours)
