@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
-import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import load_results
@@ -41,7 +40,7 @@ from sb3_sbd.composition.meta_policy import MetaPolicy
 from sb3_sbd.composition.shipped import close_primitive_names, served_agents, shipped_primitives
 from sb3_sbd.experiments.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
 from sb3_sbd.experiments.methods import missing_primitives_message as missing_primitives_message_for
-from sb3_sbd.experiments.zoo import unknown_env_message
+from sb3_sbd.experiments.zoo import unknown_env_message, yml_entry
 
 # The default primitives, T_low and PPO settings of a task are those of its RL Zoo entry (hyperparams/ppo.yml for
 # Modular-SBD, hyperparams/ppo_modular.yml for Modular), so that this script and
@@ -61,20 +60,13 @@ def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
 
 def ppo_settings(env_id: str, modular: bool) -> dict[str, Any]:
     """PPO's settings in the task's yml entry (the file's ``default`` entry for other envs)."""
-    if env_id in TASKS:
-        entry = hyperparams(METHOD[modular], env_id)
-    else:
-        entry = yaml.safe_load(get_method(METHOD[modular]).config_path.read_text())["default"]
+    entry = yml_entry(get_method(METHOD[modular]).config_path, env_id)
     return {key: entry[key] for key in PPO_SETTINGS if key in entry}
 
 
 def normalize_settings(env_id: str, modular: bool) -> dict[str, Any] | None:
     """The ``VecNormalize`` arguments of the task's yml entry (its ``normalize``), None without normalisation."""
-    entry = (
-        hyperparams(METHOD[modular], env_id)
-        if env_id in TASKS
-        else yaml.safe_load(get_method(METHOD[modular]).config_path.read_text())["default"]
-    )
+    entry = yml_entry(get_method(METHOD[modular]).config_path, env_id)
     normalize = entry.get("normalize")
     if not normalize:
         return None

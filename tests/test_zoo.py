@@ -13,7 +13,8 @@ import yaml
 from sb3_sbd import SACSBD
 from sb3_sbd.common.checkpoints import latest_checkpoint
 from sb3_sbd.envs import ENV_IDS
-from sb3_sbd.experiments.zoo import ZOO_ALGOS, check_train_arguments, default_config, read_entry, register_algos
+from sb3_sbd.experiments.methods import METHODS, TASKS, get_method, hyperparams
+from sb3_sbd.experiments.zoo import ZOO_ALGOS, check_train_arguments, default_config, read_entry, register_algos, yml_entry
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}
 
@@ -227,3 +228,18 @@ def test_rl_zoo3_train_checks_its_arguments_through_the_hook(tmp_path):
     result = subprocess.run(command, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
     assert result.returncode == 1 and "-i was given an empty path" in result.stderr, result.stderr[-2000:]
     assert not (tmp_path / "logs").exists(), "no run was started"
+
+
+def test_one_reader_of_the_hyperparameter_files(tmp_path):
+    """yml_entry reads an env's entry, else the default one, as rl_zoo3 does; the method runner reads through it."""
+    config = tmp_path / "algo.yml"
+    config.write_text("default: {learning_rate: 0.1}\nPointReach-v0: {learning_rate: 0.2}\n")
+    assert yml_entry(config, "PointReach-v0") == {"learning_rate": 0.2}
+    assert yml_entry(config, "TwoPointReach-v0") == {"learning_rate": 0.1}
+    config.write_text("PointReach-v0: {learning_rate: 0.2}\n")
+    with pytest.raises(ValueError, match="has no entry for TwoPointReach-v0 and no default entry"):
+        yml_entry(config, "TwoPointReach-v0")
+    for method in METHODS:
+        for task in TASKS:
+            assert hyperparams(method, task) == yml_entry(get_method(method).config_path, task)
+            assert yaml.safe_load(get_method(method).config_path.read_text())[task] == hyperparams(method, task)

@@ -35,8 +35,6 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import yaml
-
 from sb3_sbd.common.checkpoints import checkpoint_steps, latest_checkpoint
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.safe_yaml import load_yaml
@@ -44,7 +42,7 @@ from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.composition.shipped import shipped_primitives
 from sb3_sbd.experiments.ray_sweep import SweepRun, report, run_on_ray
 from sb3_sbd.experiments.recipes import PrimitiveRecipe, command_line, find_recipe, log_folder, name_of_folder
-from sb3_sbd.experiments.zoo import hyperparams_dir, read_run
+from sb3_sbd.experiments.zoo import hyperparams_dir, read_run, yml_entry
 from sb3_sbd.experiments.zoo import train as zoo_train
 
 if TYPE_CHECKING:
@@ -107,9 +105,8 @@ def expand(names: Iterable[str], valid: Sequence[str]) -> list[str]:
 
 
 def hyperparams(method: str, task: str) -> dict[str, Any]:
-    """The yml entry of a method on a task."""
-    entry = yaml.safe_load(get_method(method).config_path.read_text())[check_task(task)]
-    return dict(entry)
+    """The yml entry of a method on a task (:func:`sb3_sbd.experiments.zoo.yml_entry`)."""
+    return yml_entry(get_method(method).config_path, check_task(task))
 
 
 def hierarchical_kwargs(entry: dict[str, Any]) -> dict[str, Any]:

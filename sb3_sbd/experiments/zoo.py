@@ -117,6 +117,23 @@ def _yaml_dict(path: pathlib.Path) -> dict[str, Any]:
     return data
 
 
+def yml_entry(config: str | pathlib.Path, env_id: str) -> dict[str, Any]:
+    """
+    The entry of an RL Zoo hyperparameter file that ``rl_zoo3 train --env <env_id>`` reads, as plain data: the
+    file's entry for ``env_id``, or its ``default`` entry where it has none (as rl_zoo3 does). The one reader of
+    the hyperparameter files: :func:`read_entry` and the method runner's tables read them through it.
+
+    :param config: an RL Zoo hyperparameter file
+    :param env_id: the env to train
+    :raises ValueError: when the file has neither an entry for ``env_id`` nor a ``default`` one
+    """
+    config = pathlib.Path(config)
+    entries = _yaml_dict(config)
+    if env_id not in entries and "default" not in entries:
+        raise ValueError(f"{config} has no entry for {env_id} and no default entry; its entries: {', '.join(entries)}")
+    return dict(entries[env_id] if env_id in entries else entries["default"])
+
+
 @dataclass(frozen=True)
 class ZooEntry:
     """
@@ -154,11 +171,7 @@ def read_entry(config: str | pathlib.Path, env_id: str) -> ZooEntry:
     :raises ValueError: when the file has neither an entry for ``env_id`` nor a ``default`` one, or when the entry
         asks for what only ``rl_zoo3 train`` builds (several envs, VecNormalize, wrappers, action noise)
     """
-    config = pathlib.Path(config)
-    entries = _yaml_dict(config)
-    if env_id not in entries and "default" not in entries:
-        raise ValueError(f"{config} has no entry for {env_id} and no default entry; its entries: {', '.join(entries)}")
-    entry = dict(entries[env_id] if env_id in entries else entries["default"])
+    entry = yml_entry(config, env_id)
     zoo_only = [key for key in _ZOO_ONLY_KEYS if key in entry]
     if zoo_only:
         raise ValueError(f"The entry of {env_id} in {config} sets {', '.join(zoo_only)}: train it with rl_zoo3 train")
