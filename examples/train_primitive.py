@@ -2,7 +2,7 @@
 Train one SAC-SBD primitive in Python, evaluate it, and save it as a model (to inspect or train on) and as a frozen
 primitive (the .npz that composition loads).
 
-The settings are the env's entry in hyperparams/sac_sbd.yml, the paper's recipe (sb3_sbd/recipes.py), read as
+The settings are the env's entry in hyperparams/sac_sbd.yml, the paper's recipe (sb3_sbd/experiments/recipes.py), read as
 ``rl_zoo3 train --algo sac_sbd`` reads them, the env's arguments included (sb3_sbd.experiments.zoo.read_entry). Only the budget
 is this example's: 10,000 steps, where the recipe's runs, from scratch, take 300,000 (``bash
 examples/train_primitives.sh`` trains the Jaco primitives so, through RL Zoo). ``--demonstrations`` adds scripted

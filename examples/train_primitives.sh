@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Train the Jaco primitives with SAC-SBD through RL Zoo, each by its recipe (sb3_sbd/recipes.py, `python -m sb3_sbd
+# Train the Jaco primitives with SAC-SBD through RL Zoo, each by its recipe (sb3_sbd/experiments/recipes.py, `python -m sb3_sbd
 # recipes`: its env, the agent it acts for and its hyperparameter file, hyperparams/sac_sbd.yml: the paper's recipe,
 # from scratch, no demonstrations), two at a time with one torch thread each. By default each run takes the recipe's
 # budget, 300k env steps (the reference's; the shipped primitives are checkpoints of such runs, docs/results.md):

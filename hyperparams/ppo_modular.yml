@@ -31,7 +31,7 @@ default: &defaults
     clip_obs: 5.0
   monitor_kwargs: dict(info_keywords=('is_success',))
   # Model and normalisation statistics every 100k meta steps, so that a killed run resumes with
-  # -i <run>/checkpoint_<n>_steps.zip (sb3_sbd/checkpoints.py)
+  # -i <run>/checkpoint_<n>_steps.zip (sb3_sbd/common/checkpoints.py)
   callback:
     - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:
         save_freq: 100000

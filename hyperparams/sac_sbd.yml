@@ -6,7 +6,7 @@
 # diversity 0.01 for pick, 0.1 elsewhere; discriminator loss weight 10 for the Jaco pick, place-to-center and push
 # primitives, 1 elsewhere; the time limit a terminal state and the output layers of actor and discriminator
 # initialised in +-1e-3 (SACSBD's timeout_as_terminal and near_zero_output_init defaults, as the reference). The
-# default config of `rl_zoo3 train --algo sac_sbd` (see sb3_sbd/zoo.py).
+# default config of `rl_zoo3 train --algo sac_sbd` (see sb3_sbd/experiments/zoo.py).
 default: &defaults
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
@@ -24,9 +24,9 @@ default: &defaults
   clamp_target_q: true
   discriminator_loss_weight: 1.0
   # Model and replay buffer every 10k steps, so that a killed run resumes with -i <run>/checkpoint_<n>_steps.zip
-  # losing at most 10k steps (sb3_sbd/checkpoints.py). A yml that sets its own `callback:` list replaces this one.
+  # losing at most 10k steps (sb3_sbd/common/checkpoints.py). A yml that sets its own `callback:` list replaces this one.
   # Every 50k steps, the held-out diversity of the current actor and discriminator on fresh deterministic episodes
-  # (diversity/readout_nats, diversity/discriminator_bonus, diversity/z_share_*; sb3_sbd/diversity.py).
+  # (diversity/readout_nats, diversity/discriminator_bonus, diversity/z_share_*; sb3_sbd/analysis/diversity.py).
   callback:
     - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:
         save_freq: 10000
