@@ -71,10 +71,12 @@ def test_importing_the_package_imports_no_command_module():
     assert out.strip() == "[]"
 
 
-def test_python_dash_m_methods_runs_without_a_warning():
-    """The README's form, ``python -m sb3_sbd methods ...``, as a new process with runpy's warning made an error."""
+@pytest.mark.parametrize("command", [["sb3_sbd", "methods"], ["sb3_sbd.experiments.methods"]])
+def test_python_dash_m_methods_runs_without_a_warning(command):
+    """The README's form, ``python -m sb3_sbd methods ...``, and the command's module, as new processes with runpy's
+    warning (the module was imported before it ran) made an error."""
     run = subprocess.run(
-        [sys.executable, "-W", "error::RuntimeWarning", "-m", "sb3_sbd", "methods", "list"], capture_output=True, text=True
+        [sys.executable, "-W", "error::RuntimeWarning", "-m", *command, "list"], capture_output=True, text=True
     )
     assert run.returncode == 0, run.stderr[-2000:]
     assert "RuntimeWarning" not in run.stderr and "modular-sbd" in run.stdout
