@@ -6,7 +6,8 @@ import pytest
 import yaml
 
 import sb3_sbd
-from sb3_sbd.analysis.diversity import JACO_HAND, JACO_OBJECT, TORSO, Rollouts, probed_parts, rollouts, sample_latents
+from sb3_sbd.analysis.diversity import TORSO, Rollouts, probed_parts, rollouts, sample_latents
+from sb3_sbd.envs.agents import AgentLayout
 
 
 def test_spreads_by_hand():
@@ -37,8 +38,9 @@ def test_rollouts_of_a_jaco_primitive():
     assert result.start_seeds == [0, 1]
     # the same start for every z: the reset observations agree, the final hands differ with z
     np.testing.assert_array_equal(result.observations[0, :, 0], result.observations[2, :, 0])
-    assert result.spread_across_latents(JACO_HAND) > 0.0
-    assert result.spread_across_starts(JACO_OBJECT) > 0.0  # the object starts in different places
+    parts = probed_parts(env)
+    assert result.spread_across_latents(parts["hand"]) > 0.0
+    assert result.spread_across_starts(parts["object"]) > 0.0  # the object starts in different places
     assert result.positions is None  # the Jaco envs report no torso
     with pytest.raises(ValueError, match="no torso positions"):
         result.spread_across_latents(TORSO)
@@ -59,10 +61,14 @@ def test_rollouts_of_an_ant_primitive_follow_the_torso():
         result.tracks("hand")
 
 
-def test_the_probe_knows_the_jaco_and_ant_envs():
-    assert set(probed_parts("JacoPushPlace-v0")) == {"hand", "object"}
-    assert probed_parts("AntMoveLeft-v0") == {"torso": TORSO}
-    assert probed_parts("Pendulum-v1") is None
+def test_the_probe_reads_the_parts_from_the_env_layout():
+    for env_id in ("JacoPick-v0", "JacoPush-v0", "JacoPickPushPlace-v0"):
+        env = gym.make(env_id)
+        assert probed_parts(env) == {"hand": slice(18, 21), "object": slice(31, 34)}  # docs/envs_jaco.md
+        assert all(agent.parts == probed_parts(env) for agent in env.unwrapped.agents)
+    assert probed_parts(gym.make("AntMoveLeft-v0")) == {"torso": TORSO}
+    assert probed_parts(gym.make("AntPush-v0")) == {"torso": TORSO}
+    assert probed_parts(gym.make("Pendulum-v1")) is None
 
 
 def test_plot_diversity_draws_the_torso_of_ant_runs(tmp_path, capsys):
@@ -81,3 +87,9 @@ def test_plot_diversity_draws_the_torso_of_ant_runs(tmp_path, capsys):
     rows = [line for line in capsys.readouterr().out.splitlines() if "| torso |" in line]
     assert len(rows) == 2 and rows[0].startswith(f"| {zips[0]} ") and rows[1].startswith(f"| {zips[1]} ")
     assert (tmp_path / "img" / "diversity_AntMoveUp-v0_1.png").stat().st_size > 0
+
+
+def test_a_layout_refuses_a_part_outside_its_observation():
+    with pytest.raises(ValueError, match="part 'hand' must be a non-empty slice"):
+        AgentLayout("arm", [0, 1, 2], [0], {"hand": slice(5, 8)})
+    assert AgentLayout.contiguous("arm", 3, 3, 0, 1, {"hand": slice(0, 2)}).parts == {"hand": slice(0, 2)}

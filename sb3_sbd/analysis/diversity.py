@@ -31,8 +31,6 @@ from sb3_sbd.composition.frozen import FrozenPrimitive
 from sb3_sbd.sac_sbd.discriminator import LOG_PROB_CLAMP, gaussian_log_prob, gaussian_parameters
 from sb3_sbd.sac_sbd.sac_sbd import SACSBD
 
-#: per-agent observation layout of the Jaco envs (docs/envs_jaco.md): arm 18, hand 13 (position first), object 13
-JACO_HAND, JACO_OBJECT = slice(18, 21), slice(31, 34)
 #: the part that names the torso's world position (x, y): the Ant envs report it in ``info``, not in the observation
 TORSO = "torso"
 #: info keys of the torso position, recorded where an env reports them (the Ant envs)
@@ -95,13 +93,16 @@ class Rollouts:
         return float(np.mean([mean_pairwise_distance(f) for f in finals]))
 
 
-#: what the probe measures in each family of envs, by the prefix of the env id: a name and a part
-PROBED_PARTS: dict[str, dict[str, Part]] = {"Jaco": {"hand": JACO_HAND, "object": JACO_OBJECT}, "Ant": {"torso": TORSO}}
-
-
-def probed_parts(env_id: str) -> dict[str, Part] | None:
-    """The parts the probe measures for an env id (:data:`PROBED_PARTS`), or None for an env it knows nothing of."""
-    return next((parts for prefix, parts in PROBED_PARTS.items() if env_id.startswith(prefix)), None)
+def probed_parts(env: gym.Env) -> dict[str, Part] | None:
+    """
+    The parts the probe measures in an env: those its first agent's layout names (``env.unwrapped.agents``: a Jaco
+    arm's hand and object), :data:`TORSO` for the ants of the Ant envs (``env.unwrapped.ants``, whose torso positions
+    they report in ``info``), None for an env that names none.
+    """
+    agents = getattr(env.unwrapped, "agents", None)
+    if agents and agents[0].parts:
+        return dict(agents[0].parts)
+    return {"torso": TORSO} if getattr(env.unwrapped, "ants", None) else None
 
 
 def sample_latents(n_latents: int, latent_dim: int, seed: int = 0) -> np.ndarray:
@@ -231,12 +232,14 @@ def behavior_features(env: gym.Env, episode: Episode) -> dict[str, np.ndarray]:
             "speed_across": np.array([velocity @ np.array([-unit[1], unit[0]])]),
             "heading": np.array([np.cos(yaw).mean(), np.sin(yaw).mean()]),
         }
-    if env.spec is not None and env.spec.id.startswith("Jaco"):
+    parts = probed_parts(env) or {}
+    hand, held = parts.get("hand"), parts.get("object")
+    if isinstance(hand, slice) and isinstance(held, slice):
         steps = len(observations) - 1
         marks = [round(steps * fraction) for fraction in (0.25, 0.5, 0.75, 1.0)]
         return {
-            "hand_path": observations[marks, JACO_HAND].ravel(),
-            "object_pose": observations[-1, JACO_OBJECT.start : JACO_OBJECT.stop + 4],  # position, quaternion
+            "hand_path": observations[marks, hand].ravel(),
+            "object_pose": observations[-1, held.start : held.stop + 4],  # position, then the quaternion that follows
         }
     return {}
 
@@ -553,9 +556,6 @@ class HeldOutDiversityCallback(BaseCallback):
 
 
 __all__ = [
-    "JACO_HAND",
-    "JACO_OBJECT",
-    "PROBED_PARTS",
     "TORSO",
     "HeldOutDiversity",
     "HeldOutDiversityCallback",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -18,11 +18,14 @@ class AgentLayout:
     :param obs_indices: indices of the agent's own observation sub-vector, in the order a primitive of
         that agent expects them
     :param action_indices: indices of the agent's action sub-vector
+    :param parts: named slices of the agent's own sub-observation that analyses read (a Jaco arm's ``"hand"`` and
+        ``"object"``: their positions from the arm's base); none where the env names none
     """
 
     name: str
     obs_indices: np.ndarray = field(repr=False)
     action_indices: np.ndarray = field(repr=False)
+    parts: Mapping[str, slice] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         for attr in ("obs_indices", "action_indices"):
@@ -31,6 +34,10 @@ class AgentLayout:
                 raise ValueError(f"Agent {self.name!r}: {attr} must be a non-empty 1-D index array")
             value.setflags(write=False)
             object.__setattr__(self, attr, value)
+        for part, where in self.parts.items():
+            if not isinstance(where, slice) or not range(len(self.obs_indices))[where]:
+                raise ValueError(f"Agent {self.name!r}: part {part!r} must be a non-empty slice of its observation")
+        object.__setattr__(self, "parts", dict(self.parts))
 
     @property
     def obs_dim(self) -> int:
@@ -45,12 +52,21 @@ class AgentLayout:
         return obs[..., self.obs_indices]
 
     @classmethod
-    def contiguous(cls, name: str, obs_start: int, obs_dim: int, action_start: int, action_dim: int) -> AgentLayout:
-        """An agent whose observation and action are contiguous ranges."""
+    def contiguous(
+        cls,
+        name: str,
+        obs_start: int,
+        obs_dim: int,
+        action_start: int,
+        action_dim: int,
+        parts: Mapping[str, slice] | None = None,
+    ) -> AgentLayout:
+        """An agent whose observation and action are contiguous ranges (``parts``: see the class)."""
         return cls(
             name,
             np.arange(obs_start, obs_start + obs_dim),
             np.arange(action_start, action_start + action_dim),
+            dict(parts or {}),
         )
 
 

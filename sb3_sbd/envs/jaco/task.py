@@ -20,6 +20,8 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
 }
 #: uniform start noise on every joint position and velocity (the reference's ``init_randomness``)
 JOINT_NOISE = 0.005
+#: where an agent's observation holds the hand's and the object's positions (from the arm's base): its layout's parts
+HAND_POSITION, OBJECT_POSITION = slice(18, 21), slice(31, 34)
 
 
 def check_arm(arm: str) -> str:
@@ -89,8 +91,9 @@ class JacoTaskEnv(MultiAgentMujocoEnv):
         self._object_yaw = object_yaw
         model = scene.build_scene(objects, contacts)
         d = scene.AGENT_OBS_DIM
+        parts = {"hand": HAND_POSITION, "object": OBJECT_POSITION}
         agents = tuple(
-            AgentLayout.contiguous(arm, i * d, d, i * scene.AGENT_ACTION_DIM, scene.AGENT_ACTION_DIM)
+            AgentLayout.contiguous(arm, i * d, d, i * scene.AGENT_ACTION_DIM, scene.AGENT_ACTION_DIM, parts)
             for i, arm in enumerate(arms)
         )
         kwargs.setdefault("default_camera_config", DEFAULT_CAMERA_CONFIG)
@@ -110,8 +113,9 @@ class JacoTaskEnv(MultiAgentMujocoEnv):
         # The observation is concatenated from views; subtracting this puts positions relative to the arm base.
         self._obs_offset = np.zeros(d * len(arms))
         for i, arm in enumerate(arms):
-            self._obs_offset[d * i + 18 : d * i + 21] = scene.MOUNTS[arm]
-            self._obs_offset[d * i + 31 : d * i + 34] = scene.MOUNTS[arm]
+            agent_offset = self._obs_offset[d * i : d * (i + 1)]  # a view
+            agent_offset[HAND_POSITION] = scene.MOUNTS[arm]
+            agent_offset[OBJECT_POSITION] = scene.MOUNTS[arm]
 
     def _observation_plan(self, arm: str, observed: Observed) -> list[np.ndarray]:
         """Views of ``MjData`` whose concatenation is one agent's observation (before the base offset)."""

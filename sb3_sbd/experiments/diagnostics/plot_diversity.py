@@ -23,28 +23,33 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 import sb3_sbd
-from sb3_sbd.analysis.diversity import JACO_HAND, JACO_OBJECT, TORSO, Part, Rollouts, probe
+from sb3_sbd.analysis.diversity import Part, Rollouts, probe, probed_parts
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.experiments.ship import run_facts
 
-#: (part, horizontal axis, vertical axis, label, frame) of each row of panels, by the prefix of the env id
-ROWS: dict[str, tuple[tuple[Part, int, int, str, str], ...]] = {
+#: (part of :func:`probed_parts`, horizontal axis, vertical axis, label, frame) of each row of panels, by the prefix
+#: of the env id
+ROWS: dict[str, tuple[tuple[str, int, int, str, str], ...]] = {
     "Jaco": (
-        (JACO_HAND, 0, 2, "hand x / height", "from the arm base"),
-        (JACO_OBJECT, 0, 1, "object x / y", "from the arm base"),
+        ("hand", 0, 2, "hand x / height", "from the arm base"),
+        ("object", 0, 1, "object x / y", "from the arm base"),
     ),
-    "Ant": ((TORSO, 0, 1, "torso x / y", "world"),),
+    "Ant": (("torso", 0, 1, "torso x / y", "world"),),
 }
 
 
-def run_probe(name: str, n_latents: int, seed: int, n_starts: int) -> tuple[str, Rollouts]:
-    """The env id of the primitive, and its deterministic episodes of :func:`sb3_sbd.analysis.diversity.probe` in that env."""
+def run_probe(name: str, n_latents: int, seed: int, n_starts: int) -> tuple[str, dict[str, Part], Rollouts]:
+    """
+    The env id of the primitive, the parts the probe measures in that env (:func:`probed_parts`), and the primitive's
+    deterministic episodes of :func:`sb3_sbd.analysis.diversity.probe` there.
+    """
     primitive = sb3_sbd.as_primitive(name)
     entry = primitive.metadata.get("manifest") or run_facts(pathlib.Path(name).parent, pathlib.Path(name).name)
-    return entry["env_id"], probe(primitive, gym.make(entry["env_id"], **entry["env_kwargs"]), seed, n_latents, n_starts)
+    env = gym.make(entry["env_id"], **entry["env_kwargs"])
+    return entry["env_id"], probed_parts(env) or {}, probe(primitive, env, seed, n_latents, n_starts)
 
 
-def rows_of(env_id: str) -> tuple[tuple[Part, int, int, str, str], ...]:
+def rows_of(env_id: str) -> tuple[tuple[str, int, int, str, str], ...]:
     """The rows of panels for an env id; a ``ValueError`` for an env the probe does not know."""
     for prefix, rows in ROWS.items():
         if env_id.startswith(prefix):
@@ -76,11 +81,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         probes = [run_probe(variant, args.latents, args.seed, args.starts) for variant in variants]
         rows = rows_of(probes[0][0])
         fig, axes = plt.subplots(len(rows), len(variants), figsize=(4.5 * len(variants), 4 * len(rows)), squeeze=False)
-        for column, (variant, (_, result)) in enumerate(zip(variants, probes, strict=True)):
-            for row, (part, x, y, label, frame) in enumerate(rows):
+        for column, (variant, (_, parts, result)) in enumerate(zip(variants, probes, strict=True)):
+            for row, (part_name, x, y, label, frame) in enumerate(rows):
+                part = parts[part_name]
                 across, starts = result.spread_across_latents(part), result.spread_across_starts(part)
                 track_spread = result.trajectory_spread_across_latents(part)
-                part_name = label.split(" ")[0]
                 figures = f"{across:.3f} | {starts:.3f} | {track_spread:.3f} | {result.successes.mean():.2f}"
                 print(f"| {variant} | {part_name} | {figures} |")
                 ax = axes[row, column]
