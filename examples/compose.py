@@ -31,6 +31,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_sbd  # noqa: F401  (registers the environments)
 from sb3_sbd.analysis.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL
 from sb3_sbd.common.episodes import predictor_policy, run_episode
 from sb3_sbd.common.progress import ProgressLog
 from sb3_sbd.common.rendering import check_rendering, save_video
@@ -55,7 +56,7 @@ PPO_SETTINGS = (
 def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
     """The primitives per agent and the skill interval of a paper task's yml entry."""
     kwargs = hierarchical_kwargs(hyperparams(METHOD[modular], task))
-    return kwargs["primitives"], int(kwargs.get("skill_interval", 1))
+    return kwargs["primitives"], int(kwargs.get("skill_interval", DEFAULT_SKILL_INTERVAL))
 
 
 def ppo_settings(env_id: str, modular: bool) -> dict[str, Any]:
@@ -240,7 +241,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_rendering(args.env)  # fail now rather than after training
     behavior = not args.modular
     method = "Modular-SBD" if behavior else "Modular"
-    skill_interval = args.skill_interval or (task_defaults(args.env, args.modular)[1] if args.env in TASKS else 1)
+    skill_interval = args.skill_interval or (
+        task_defaults(args.env, args.modular)[1] if args.env in TASKS else DEFAULT_SKILL_INTERVAL
+    )
     log_dir = args.log_dir or pathlib.Path("logs") / "compose" / f"{args.env.split(':')[-1]}_{method}_seed{args.seed}"
     log_dir.mkdir(parents=True, exist_ok=True)
     # the yml's default primitives may serve another agent than they were trained for (Bar-Moving's left arm)

@@ -17,6 +17,8 @@ import numpy as np
 MAX_ARRAY_ENTRIES = 2**24
 #: The largest behavior embedding z accepted (the paper's is 5): the replay buffer and the networks' inputs grow with it.
 MAX_LATENT_DIM = 1024
+#: T_low, the env steps of one meta step, where neither a caller nor a yml entry gives it (the paper's Jaco setting)
+DEFAULT_SKILL_INTERVAL = 1
 
 
 def is_real(value: Any) -> bool:
@@ -53,6 +55,18 @@ def check_count(value: Any, name: str, where: str = "", minimum: int = 1, maximu
         bound = f" and at most {maximum}" if maximum is not None else ""
         kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
         raise ValueError(f"{where}{name} must be {kind}{bound}, got {value!r}")
+    return int(value)
+
+
+def check_skill_interval(value: Any) -> int:
+    """
+    ``skill_interval`` (T_low, the env steps of one meta step) as an ``int``.
+
+    :param value: the given interval
+    :raises ValueError: unless it is a positive integer
+    """
+    if not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"skill_interval must be a positive integer, got {value!r}")
     return int(value)
 
 

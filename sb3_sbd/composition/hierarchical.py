@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_sbd.common.checks import check_flag, check_real
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, check_flag, check_real, check_skill_interval
 from sb3_sbd.common.latent_space import HybridBox
 from sb3_sbd.composition.frozen import FrozenPrimitive
 from sb3_sbd.composition.resolve import as_primitive
@@ -77,7 +77,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
         self,
         env: gym.Env,
         primitives: Mapping[str, Sequence[PrimitiveLike]],
-        skill_interval: int = 1,
+        skill_interval: int = DEFAULT_SKILL_INTERVAL,
         behavior: bool = True,
         latent_bound: float = 3.0,
         allow_other_agents: bool = False,
@@ -85,8 +85,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
         zero_z: bool = False,
     ) -> None:
         super().__init__(env)
-        if not isinstance(skill_interval, (int, np.integer)) or skill_interval < 1:
-            raise ValueError(f"skill_interval must be a positive integer, got {skill_interval!r}")
+        check_skill_interval(skill_interval)
         if not isinstance(env.observation_space, spaces.Box) or len(env.observation_space.shape) != 1:
             raise ValueError(f"HierarchicalSkillEnv needs a flat Box observation space, got {env.observation_space}")
         if not isinstance(env.action_space, spaces.Box) or len(env.action_space.shape) != 1:

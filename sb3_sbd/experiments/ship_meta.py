@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 import sb3_sbd
-from sb3_sbd.common.checks import positive_int
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
 from sb3_sbd.common.save_util import write_manifest_entry
 from sb3_sbd.composition.shipped import file_sha256
 from sb3_sbd.experiments import shipped_meta
@@ -100,7 +100,7 @@ def ship_meta(
     env_id, wrapper, policy = load_meta_run(run_dir, model_file)
     result = evaluate_meta_policy(policy, compose(env_id, wrapper, env_kwargs), episodes, seed)
     hierarchical = hierarchical_kwargs(run.config)
-    skill_interval = int(hierarchical.get("skill_interval", 1))
+    skill_interval = int(hierarchical.get("skill_interval", DEFAULT_SKILL_INTERVAL))
     num_timesteps = int(policy.metadata["num_timesteps"])
     facts = {
         "task": task,

@@ -27,6 +27,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from torch import nn
 
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, check_skill_interval
 from sb3_sbd.common.latent_env import check_finite, check_step
 from sb3_sbd.common.latent_space import append_latent, append_latent_to_terminals
 from sb3_sbd.composition.meta_policy import META_NET_ARCH
@@ -191,14 +192,13 @@ class JointSBD(SACSBD):
         self,
         policy: str | type[SACSBDPolicy],
         env: GymEnv | str,
-        skill_interval: int = 1,
+        skill_interval: int = DEFAULT_SKILL_INTERVAL,
         latent_bound: float = 3.0,
         meta_kwargs: dict[str, Any] | None = None,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
-        if not isinstance(skill_interval, (int, np.integer)) or skill_interval < 1:
-            raise ValueError(f"skill_interval must be a positive integer, got {skill_interval!r}")
+        check_skill_interval(skill_interval)
         self.skill_interval = int(skill_interval)
         self.latent_bound = float(latent_bound)
         self.meta_kwargs = dict(meta_kwargs or {})

@@ -30,7 +30,7 @@ import numpy as np
 from gymnasium.envs.mujoco import MujocoEnv
 
 import sb3_sbd
-from sb3_sbd.common.checks import positive_int
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
 from sb3_sbd.common.episodes import run_episode
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.experiments.diagnostics.composed_stages import ant_push_outcome, print_rates
@@ -79,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     env = sb3_sbd.HierarchicalSkillEnv(
         gym.make(args.env),
         primitives,
-        skill_interval=int(skills.get("skill_interval", 1)),
+        skill_interval=int(skills.get("skill_interval", DEFAULT_SKILL_INTERVAL)),
         behavior=False,
         allow_other_agents=skills.get("allow_other_agents", False),  # Bar-Moving's left arm runs right-arm primitives
     )
