@@ -29,9 +29,9 @@ import gymnasium as gym
 import numpy as np
 from rl_zoo3.utils import get_wrapper_class
 
-from sb3_sbd.composed_env import compose
-from sb3_sbd.methods import hyperparams
-from sb3_sbd.wrappers import HierarchicalSkillEnv
+from sb3_sbd.composition import HierarchicalSkillEnv
+from sb3_sbd.experiments.composed_env import compose
+from sb3_sbd.experiments.methods import hyperparams
 
 CONFIGS = (
     "JacoPickPushPlace-v0/modular-sbd",
@@ -40,7 +40,7 @@ CONFIGS = (
     "JacoPickPushPlace-v0/modular",
     "AntPush-v0/modular",
 )
-HIERARCHICAL = "sb3_sbd.wrappers.HierarchicalSkillEnv"
+HIERARCHICAL = "sb3_sbd.composition.HierarchicalSkillEnv"
 
 
 class ActionLog(gym.Wrapper):

@@ -24,24 +24,24 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
-import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import load_results
 from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_sbd  # noqa: F401  (registers the environments)
-from sb3_sbd.episodes import predictor_policy, run_episode
-from sb3_sbd.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
-from sb3_sbd.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
-from sb3_sbd.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
-from sb3_sbd.methods import missing_primitives_message as missing_primitives_message_for
-from sb3_sbd.policies.meta_policy import MetaPolicy
-from sb3_sbd.primitives.shipped import close_primitive_names, served_agents, shipped_primitives
-from sb3_sbd.progress import ProgressLog
-from sb3_sbd.rendering import check_rendering, save_video
-from sb3_sbd.wrappers import FlatHybridAction, HierarchicalSkillEnv
-from sb3_sbd.zoo import unknown_env_message
+from sb3_sbd.analysis.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL
+from sb3_sbd.common.episodes import predictor_policy, run_episode
+from sb3_sbd.common.progress import ProgressLog
+from sb3_sbd.common.rendering import check_rendering, save_video
+from sb3_sbd.composition import FlatHybridAction, HierarchicalSkillEnv
+from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
+from sb3_sbd.composition.meta_policy import MetaPolicy
+from sb3_sbd.composition.shipped import close_primitive_names, served_agents, shipped_primitives
+from sb3_sbd.experiments.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
+from sb3_sbd.experiments.methods import missing_primitives_message as missing_primitives_message_for
+from sb3_sbd.experiments.zoo import unknown_env_message, yml_entry
 
 # The default primitives, T_low and PPO settings of a task are those of its RL Zoo entry (hyperparams/ppo.yml for
 # Modular-SBD, hyperparams/ppo_modular.yml for Modular), so that this script and
@@ -56,25 +56,18 @@ PPO_SETTINGS = (
 def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
     """The primitives per agent and the skill interval of a paper task's yml entry."""
     kwargs = hierarchical_kwargs(hyperparams(METHOD[modular], task))
-    return kwargs["primitives"], int(kwargs.get("skill_interval", 1))
+    return kwargs["primitives"], int(kwargs.get("skill_interval", DEFAULT_SKILL_INTERVAL))
 
 
 def ppo_settings(env_id: str, modular: bool) -> dict[str, Any]:
     """PPO's settings in the task's yml entry (the file's ``default`` entry for other envs)."""
-    if env_id in TASKS:
-        entry = hyperparams(METHOD[modular], env_id)
-    else:
-        entry = yaml.safe_load(get_method(METHOD[modular]).config_path.read_text())["default"]
+    entry = yml_entry(get_method(METHOD[modular]).config_path, env_id)
     return {key: entry[key] for key in PPO_SETTINGS if key in entry}
 
 
 def normalize_settings(env_id: str, modular: bool) -> dict[str, Any] | None:
     """The ``VecNormalize`` arguments of the task's yml entry (its ``normalize``), None without normalisation."""
-    entry = (
-        hyperparams(METHOD[modular], env_id)
-        if env_id in TASKS
-        else yaml.safe_load(get_method(METHOD[modular]).config_path.read_text())["default"]
-    )
+    entry = yml_entry(get_method(METHOD[modular]).config_path, env_id)
     normalize = entry.get("normalize")
     if not normalize:
         return None
@@ -221,7 +214,7 @@ def wrap(
 def record_video(model: FrozenMetaPolicy, args: argparse.Namespace, wrapper: functools.partial, path: pathlib.Path) -> str:
     """
     Film one deterministic episode at every env step (not only at meta steps), ``--video-slowdown`` times slower
-    than real time; returns what was written (:func:`sb3_sbd.rendering.save_video`).
+    than real time; returns what was written (:func:`sb3_sbd.common.rendering.save_video`).
     """
     base = gym.make(args.env, render_mode="rgb_array")
     frames_env = gym.wrappers.RenderCollection(base)
@@ -248,7 +241,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_rendering(args.env)  # fail now rather than after training
     behavior = not args.modular
     method = "Modular-SBD" if behavior else "Modular"
-    skill_interval = args.skill_interval or (task_defaults(args.env, args.modular)[1] if args.env in TASKS else 1)
+    skill_interval = args.skill_interval or (
+        task_defaults(args.env, args.modular)[1] if args.env in TASKS else DEFAULT_SKILL_INTERVAL
+    )
     log_dir = args.log_dir or pathlib.Path("logs") / "compose" / f"{args.env.split(':')[-1]}_{method}_seed{args.seed}"
     log_dir.mkdir(parents=True, exist_ok=True)
     # the yml's default primitives may serve another agent than they were trained for (Bar-Moving's left arm)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Train the Jaco primitives with SAC-SBD through RL Zoo, each by its recipe (sb3_sbd/recipes.py, `python -m sb3_sbd
+# Train the Jaco primitives with SAC-SBD through RL Zoo, each by its recipe (sb3_sbd/experiments/recipes.py, `python -m sb3_sbd
 # recipes`: its env, the agent it acts for and its hyperparameter file, hyperparams/sac_sbd.yml: the paper's recipe,
 # from scratch, no demonstrations), two at a time with one torch thread each. By default each run takes the recipe's
 # budget, 300k env steps (the reference's; the shipped primitives are checkpoints of such runs, docs/results.md):
@@ -14,7 +14,7 @@
 #
 # Names: pick-right, place-center, place-towards-arm, push-left (diversity as the paper) and the same with
 # "-div0" (diversity 0, the Modular baseline's primitives). Demonstrations (CONF above) remove the diversity
-# (docs/sac_sbd.md). Ship a finished run with `python -m sb3_sbd.ship`.
+# (docs/sac_sbd.md). Ship a finished run with `python -m sb3_sbd ship`.
 set -euo pipefail
 LOG=${LOG:-runs/primitives}
 SEED=${SEED:-0}

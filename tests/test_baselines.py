@@ -17,17 +17,20 @@ import pytest
 import torch as th
 import yaml
 from stable_baselines3 import PPO, SAC
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from toy_envs import TwoPointReach
 
-from sb3_sbd import SACSBD, FrozenPrimitive, cli, methods
+from sb3_sbd import SACSBD, FrozenPrimitive
+from sb3_sbd.composition import shipped
+from sb3_sbd.composition.meta_policy import META_NET_ARCH
 from sb3_sbd.envs import get_meta_obs_indices
-from sb3_sbd.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
-from sb3_sbd.policies.marl_policy import MARLPolicy, MARLSBDPolicy
-from sb3_sbd.policies.sac_policy import PAPER_NET_ARCH
-from sb3_sbd.primitives import shipped
-from sb3_sbd.recipes import find_recipe
-from sb3_sbd.two_level import JointSBD
+from sb3_sbd.experiments import cli, methods
+from sb3_sbd.experiments.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
+from sb3_sbd.experiments.recipes import find_recipe
+from sb3_sbd.joint_sbd.joint_sbd import JointSBD
+from sb3_sbd.joint_sbd.policies import MARLPolicy, MARLSBDPolicy
+from sb3_sbd.sac_sbd.policies import PAPER_NET_ARCH
 
 TOY = "TwoPointReach-v0"
 LAYOUT = [{"name": a.name, "obs_indices": a.obs_indices, "action_indices": a.action_indices} for a in TwoPointReach().agents]
@@ -403,7 +406,7 @@ def test_missing_primitives_say_which_command_makes_them(tmp_path, monkeypatch, 
     assert main(["train", "modular", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
     assert "needs primitives that do not exist: ant/up-div0, ant/down-div0, ant/left-div0, ant/right-div0" in err
-    assert "python -m sb3_sbd.methods primitives modular AntPush-v0" in err
+    assert "python -m sb3_sbd methods primitives modular AntPush-v0" in err
     expected = "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 --hyperparams diversity_coef:0.0"
     ship = "python -m sb3_sbd ship logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1 --name ant/up-div0"
     assert f"{expected} -f logs/primitives/ant-up-div0 --seed 0, then {ship}" in err
@@ -421,7 +424,7 @@ def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path, monkeyp
 
 
 def test_missing_primitive_says_how_to_make_it():
-    from sb3_sbd.methods import missing_primitives_message
+    from sb3_sbd.experiments.methods import missing_primitives_message
 
     message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/push-left-div0", "mine/fly"])
     train = "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --hyperparams diversity_coef:0.0"
@@ -492,3 +495,71 @@ def test_ctrl_c_stops_the_whole_sweep_and_resume_runs_the_rest(tmp_path, monkeyp
     checkpoint = "logs/rl/sac/JacoBarMoving-v0_2/checkpoint_30_steps.zip"
     assert trained[0][-4:] == ["-i", checkpoint, "--eval-freq", "70"], "seed 1 resumes, evaluated once at its end"
     assert "-i" not in trained[1], "seed 2 starts from scratch"
+
+
+class BothLevels(VecEnvWrapper):
+    """The env stepped as JointSBD's ``collect_rollouts`` steps it (both levels), for SB3's own rollout loop."""
+
+    def __init__(self, venv: VecEnv, model: JointSBD) -> None:
+        super().__init__(venv)
+        self.model = model
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()  # type: ignore[return-value]
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.actions = actions
+
+    def step_wait(self):
+        return self.model._step_both_levels(self.venv, self.actions)
+
+
+def test_joint_rollout_is_sb3s_with_both_levels_stepping(monkeypatch) -> None:
+    """
+    JointSBD.collect_rollouts copies OffPolicyAlgorithm.collect_rollouts to step both levels: run SB3's own loop
+    on an env that steps both levels and the training must be the same, so that a change of SB3's loop fails here.
+    """
+    models = [joint(skill_interval=3, meta_kwargs={"n_steps": 5, "batch_size": 5, "n_epochs": 1}) for _ in range(2)]
+
+    def sb3_rollout(env, callback, train_freq, replay_buffer, action_noise=None, learning_starts=0, log_interval=None):
+        models[1].update_observation_statistics()  # SACSBD's addition, before the rollout
+        return OffPolicyAlgorithm.collect_rollouts(
+            models[1],
+            BothLevels(env, models[1]),
+            callback,
+            train_freq,
+            replay_buffer,
+            action_noise,
+            learning_starts,
+            log_interval,
+        )
+
+    monkeypatch.setattr(models[1], "collect_rollouts", sb3_rollout)
+    for model in models:
+        th.manual_seed(1)  # the meta policy samples z from the global generators
+        np.random.seed(1)
+        model.learn(100)
+    ours, sb3 = (model.replay_buffer for model in models)
+    assert ours.pos == sb3.pos == 100
+    for field in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        np.testing.assert_array_equal(getattr(ours, field), getattr(sb3, field), err_msg=field)
+    assert (models[0].num_timesteps, models[0]._episode_num) == (models[1].num_timesteps, models[1]._episode_num) == (100, 5)
+    for name, parameters in models[0].get_parameters().items():
+        for key, value in parameters.items():
+            if isinstance(value, th.Tensor):
+                assert th.equal(value, models[1].get_parameters()[name][key]), (name, key)
+
+
+def test_joint_meta_is_the_ppo_sb3_builds_on_an_env_of_its_spaces() -> None:
+    """The meta PPO is built without an env through PPO's private ``_setup_model``: it must be PPO's own model."""
+    model = joint(meta_kwargs={"n_steps": 7, "batch_size": 7, "n_epochs": 3, "learning_rate": 1e-3})
+    spaces_env = gym.Env()
+    spaces_env.observation_space, spaces_env.action_space = model.meta.observation_space, model.meta.action_space
+    policy_kwargs = {"net_arch": dict(META_NET_ARCH), "activation_fn": th.nn.ReLU}
+    sb3 = PPO("MlpPolicy", DummyVecEnv([lambda: spaces_env]), n_steps=7, batch_size=7, n_epochs=3, learning_rate=1e-3,
+              policy_kwargs=policy_kwargs, seed=0, device=model.device)  # fmt: skip
+    assert (model.meta.n_envs, model.meta.n_steps, model.meta.batch_size) == (sb3.n_envs, sb3.n_steps, sb3.batch_size)
+    assert model.meta.rollout_buffer.buffer_size == sb3.rollout_buffer.buffer_size
+    assert model.meta.lr_schedule(0.5) == sb3.lr_schedule(0.5) and model.meta.clip_range(0.5) == sb3.clip_range(0.5)
+    ours, theirs = model.meta.policy.state_dict(), sb3.policy.state_dict()
+    assert ours.keys() == theirs.keys() and all(th.equal(ours[key], theirs[key]) for key in ours)
