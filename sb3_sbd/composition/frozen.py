@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import pathlib
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -16,13 +15,13 @@ from torch import nn
 from sb3_sbd.common.checks import MAX_LATENT_DIM, check_array, check_count, check_real, is_integer
 from sb3_sbd.common.latent_space import append_latent
 from sb3_sbd.common.normalizer import NORMALIZED_CLIP, OBS_CLIP
+from sb3_sbd.common.numpy_mlp import ACTIVATIONS, mlp_forward
 from sb3_sbd.common.save_util import box_from_fields, read_npz, read_sacsbd_metadata, read_zip_weights, readable_data
 from sb3_sbd.sac_sbd.discriminator import gaussian_log_prob, gaussian_parameters
 
 if TYPE_CHECKING:
     from sb3_sbd.sac_sbd.sac_sbd import SACSBD
 
-_ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
 _FORMAT = "sb3-sbd-primitive-2"  # 2: input normalisation; 1 (read too): none
 _READABLE_FORMATS = ("sb3-sbd-primitive-1", _FORMAT)
 #: The most layers a frozen network may have (the package's have 3)
@@ -97,8 +96,8 @@ class FrozenPrimitive:
         normalization: InputNormalization | None = None,
     ) -> None:
         source = f"{metadata['source']}: " if metadata and metadata.get("source") else "Primitive: "
-        if activation not in _ACTIVATIONS:
-            supported = sorted(_ACTIVATIONS)
+        if activation not in ACTIVATIONS:
+            supported = sorted(ACTIVATIONS)
             raise ValueError(f"{source}unsupported activation {activation!r}: frozen primitives support {supported}")
         for name, space in (("observation", observation_space), ("action", action_space)):
             if not isinstance(space, spaces.Box) or len(space.shape) != 1:
@@ -144,7 +143,7 @@ class FrozenPrimitive:
         self.action_space = action_space
         self.latent_dim = int(latent_dim)
         self.activation = activation
-        self._act_fn = _ACTIVATIONS[activation]
+        self._act_fn = ACTIVATIONS[activation]
         self.metadata = dict(metadata or {})
         self._low = action_space.low.astype(np.float64)
         self._half_range = 0.5 * (action_space.high - action_space.low).astype(np.float64)
@@ -191,10 +190,7 @@ class FrozenPrimitive:
         x = append_latent(obs, z, np.float64) if self.latent_dim else np.asarray(obs, dtype=np.float64)
         if self.normalization is not None:
             x = self.normalization(x)
-        for w, b in self.weights[:-1]:
-            x = self._act_fn(x @ w.T + b)
-        w, b = self.weights[-1]
-        squashed = np.tanh(x @ w.T + b)
+        squashed = np.tanh(mlp_forward(x, self.weights, self._act_fn))
         return (self._low + (squashed + 1.0) * self._half_range).astype(np.float32)
 
     def discriminator_log_prob(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -209,10 +205,7 @@ class FrozenPrimitive:
         indices = self.metadata.get("discriminator_obs_indices")
         if indices is not None:  # the features it was trained on (SACSBDPolicy's discriminator_obs_indices)
             x = x[..., np.asarray(indices, dtype=np.int64)]
-        for w, b in self.discriminator[:-1]:
-            x = self._act_fn(x @ w.T + b)
-        w, b = self.discriminator[-1]
-        mean, log_std = gaussian_parameters(th.from_numpy(x @ w.T + b))
+        mean, log_std = gaussian_parameters(th.from_numpy(mlp_forward(x, self.discriminator, self._act_fn)))
         return gaussian_log_prob(th.from_numpy(np.array(z, dtype=np.float64)), mean, log_std).numpy()
 
     # ---------------------------------------------------------------- construction
@@ -437,8 +430,8 @@ def _activation_name(activation_fn: type[nn.Module]) -> str:
 def _activation_from_field(field: Any, path: pathlib.Path) -> str:
     """The activation's class name from the readable field SB3 writes for it (``"<class '...ReLU'>"``)."""
     name = str(field).removeprefix("<class '").removesuffix("'>").rsplit(".", 1)[-1]
-    if name not in _ACTIVATIONS:
-        raise ValueError(f"{path}: unsupported activation {field!r}; frozen primitives support {sorted(_ACTIVATIONS)}")
+    if name not in ACTIVATIONS:
+        raise ValueError(f"{path}: unsupported activation {field!r}; frozen primitives support {sorted(ACTIVATIONS)}")
     return name
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 import json
 import pathlib
-from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,6 +25,7 @@ from torch import nn
 
 from sb3_sbd.common.checks import MAX_LATENT_DIM, check_array, check_count, check_real
 from sb3_sbd.common.latent_space import HybridBox
+from sb3_sbd.common.numpy_mlp import ACTIVATIONS, mlp_forward
 from sb3_sbd.common.save_util import read_npz
 
 if TYPE_CHECKING:
@@ -33,7 +33,6 @@ if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecNormalize
 
 _FORMAT = "sb3-sbd-meta-policy-1"
-_ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"ReLU": lambda x: np.maximum(x, 0.0), "Tanh": np.tanh}
 #: The most layers a frozen meta policy may have (the package's have 3), and the most skills of one agent
 MAX_LAYERS, MAX_SKILLS = 64, 10_000
 
@@ -66,8 +65,8 @@ class FrozenMetaPolicy:
         metadata: dict[str, Any] | None = None,
     ) -> None:
         where = "Meta policy: "
-        if activation not in _ACTIVATIONS:
-            raise ValueError(f"{where}unsupported activation {activation!r}; supported: {', '.join(_ACTIVATIONS)}")
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"{where}unsupported activation {activation!r}; supported: {', '.join(ACTIVATIONS)}")
         if not isinstance(action_space, (HybridBox, spaces.MultiDiscrete)):
             raise ValueError(f"{where}a meta policy acts on a HybridBox or a MultiDiscrete, got {action_space}")
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -129,11 +128,7 @@ class FrozenMetaPolicy:
         if not np.isfinite(obs).all():
             raise ValueError(f"The meta observation holds NaN or infinite values: {obs}")
         x = self.normalize(obs.reshape(-1, self.obs_dim)).astype(np.float32)
-        act = _ACTIVATIONS[self.activation]
-        for w, b in self.weights[:-1]:
-            x = act(x @ w.T + b)
-        w, b = self.weights[-1]
-        out = x @ w.T + b
+        out = mlp_forward(x, self.weights, ACTIVATIONS[self.activation])
         actions = _mode(out, self.action_space)
         return (actions[0] if single else actions), None
 
