@@ -612,6 +612,16 @@ class SACSBD(SAC):
                     stacklevel=3,
                 )
 
+    def _critic_step(self, observations: th.Tensor, actions: th.Tensor, target_q_values: th.Tensor) -> th.Tensor:
+        """One optimizer step of the twin critics on SAC's loss (half the summed MSE to the targets); the loss."""
+        current_q_values = self.critic(observations, actions)
+        critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+        assert isinstance(critic_loss, th.Tensor)
+        self.critic.optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic.optimizer.step()
+        return critic_loss
+
     def _target_q(self, replay_data: ReplayBufferSamples, next_q_values: th.Tensor) -> th.Tensor:
         """The critics' target from the soft next-state value, clamped to +-1/(1 - gamma) with ``clamp_target_q``."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
@@ -669,12 +679,7 @@ class SACSBD(SAC):
             next_q_values = next_q_values.min(dim=1, keepdim=True)[0] - ent_coef * log_probs[batch:].detach().reshape(-1, 1)
             target_q_values = self._target_q(replay_data, next_q_values)
 
-        current_q_values = self.critic(observations, replay_data.actions)
-        critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-        assert isinstance(critic_loss, th.Tensor)
-        self.critic.optimizer.zero_grad()
-        critic_loss.backward()
-        self.critic.optimizer.step()
+        critic_loss = self._critic_step(observations, replay_data.actions, target_q_values)
 
         critic_params = list(self.critic.parameters())
         for param in critic_params:
@@ -735,12 +740,7 @@ class SACSBD(SAC):
             next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
             target_q_values = self._target_q(replay_data, next_q_values)
 
-        current_q_values = self.critic(observations, replay_data.actions)
-        critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-        assert isinstance(critic_loss, th.Tensor)
-        self.critic.optimizer.zero_grad()
-        critic_loss.backward()
-        self.critic.optimizer.step()
+        critic_loss = self._critic_step(observations, replay_data.actions, target_q_values)
 
         q_values_pi = th.cat(self.critic(observations, actions_pi), dim=1)
         min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
