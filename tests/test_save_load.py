@@ -1,6 +1,7 @@
 """Save/load round trips of SACSBD: weights, discriminator, optimizers, predictions, replay buffer."""
 
 import json
+import warnings
 import zipfile
 
 import gymnasium as gym
@@ -185,3 +186,15 @@ def test_zip_of_an_older_sacsbd_is_refused_but_freezes(tmp_path):
     with pytest.raises(ValueError, match="without input normalisation"):
         SACSBD.load(tmp_path / "old.zip")
     assert FrozenPrimitive.load(tmp_path / "old.zip").act(np.zeros(3), np.zeros(5)).shape == (1,)
+
+
+def test_load_with_another_diversity_coef_warns_naming_both(tmp_path):
+    """rl_zoo3 train -i passes the config's entry to load: a lambda_2 = 0 twin would train on with its bonus."""
+    SACSBD("MlpPolicy", "Pendulum-v1", diversity_coef=0.0, learning_starts=10, batch_size=16, seed=0).save(tmp_path / "twin")
+    with pytest.warns(UserWarning, match=r"trained with diversity_coef=0\.0; it trains on with diversity_coef=0\.1"):
+        model = SACSBD.load(tmp_path / "twin.zip", diversity_coef=0.1)
+    assert model.diversity_coef == 0.1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert SACSBD.load(tmp_path / "twin.zip", diversity_coef=0.0).diversity_coef == 0.0
+        assert SACSBD.load(tmp_path / "twin.zip").diversity_coef == 0.0

@@ -824,6 +824,7 @@ class SACSBD(SAC):
         Load a saved SACSBD model (see SB3's ``load``); a corrupt or foreign file raises ``ValueError``, and so do
         ``kwargs`` that the constructor would refuse (``check_sbd_arguments``).
         """
+        changed = None
         if isinstance(path, (str, pathlib.Path)):
             data = read_sacsbd_metadata(path)
             if "bonus_on" not in data:
@@ -838,7 +839,19 @@ class SACSBD(SAC):
                     f"{path} holds a model of latent_dim {data['latent_dim']}; load(latent_dim={kwargs['latent_dim']!r}) "
                     "would change the size of its networks' inputs. Leave latent_dim out (it comes from the file)"
                 )
-        return super().load(path, env=env, **kwargs)
+            saved_coef = data.get("diversity_coef")
+            if "diversity_coef" in kwargs and saved_coef is not None and kwargs["diversity_coef"] != saved_coef:
+                # rl_zoo3 train -i passes the config's entry: a lambda_2 = 0 twin resumed without
+                # --hyperparams diversity_coef:0.0 would train on with the entry's bonus
+                changed = (
+                    f"{path} was trained with diversity_coef={saved_coef}; it trains on with "
+                    f"diversity_coef={kwargs['diversity_coef']!r} as given to load (rl_zoo3 train -i: the config's "
+                    f"entry, unless --hyperparams diversity_coef:{saved_coef} is passed)"
+                )
+        model = super().load(path, env=env, **kwargs)
+        if changed is not None:  # after the load, which refuses a value the constructor would refuse
+            warnings.warn(changed, stacklevel=2)
+        return model
 
     def _excluded_save_params(self) -> list[str]:
         return [
