@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 from stable_baselines3.common.monitor import Monitor
+from toy_envs import PointReach
 
 from sb3_sbd import SACSBD
 from sb3_sbd.analysis.diversity import HeldOutDiversityCallback, fit_readout, held_out_diversity, probe, z_variance_share
 from sb3_sbd.composition import FrozenPrimitive
-from tests.toy_envs import PointReach
 
 LATENT_DIM = 5
 
