@@ -105,7 +105,9 @@ def test_api_reference_is_what_the_docstrings_give():
         if name != "__version__":
             assert f"## `{name}`" in text, name
     assert "`diversity_coef`: lambda_2" in text, "the reST fields become a list"
-    assert api_reference.API_PAGE.read_text() == text, "run python -m sb3_sbd.tools.api_reference"
+    # the checkout's page (the installed package, which the tests import, has no docs/)
+    page = pathlib.Path(__file__).resolve().parents[1] / "docs" / "api.md"
+    assert page.read_text() == text, "run python -m sb3_sbd.tools.api_reference"
 
 
 def test_api_reference_refuses_an_undocumented_name(monkeypatch):
