@@ -147,6 +147,31 @@ def read_npz(path: str | pathlib.Path, kind: str, max_entries: int | None = MAX_
     return arrays
 
 
+def read_npz_with_header(
+    path: str | pathlib.Path, kind: str, formats: tuple[str, ...]
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """
+    The arrays of an sb3-sbd ``.npz`` (:func:`read_npz`) and its JSON ``header`` entry, whose ``format`` must be one of
+    ``formats``.
+
+    :param path: the file
+    :param kind: what the file should be, for the messages (``"sb3-sbd primitive file"``)
+    :param formats: the header formats this version reads
+    :raises ValueError: for a file without a header, a header that is not JSON, or another format
+    """
+    arrays = read_npz(path, kind)
+    try:
+        header = json.loads(str(arrays["header"]))
+    except KeyError:
+        raise ValueError(f"{path} is not an {kind}: it has no header entry") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path} is not a readable {kind}: its header is not JSON ({e})") from None
+    if not isinstance(header, dict) or header.get("format") not in formats:
+        found = header.get("format") if isinstance(header, dict) else None
+        raise ValueError(f"{path} is not an {kind} (format {found!r})")
+    return arrays, header
+
+
 def read_zip_json(path: str | pathlib.Path, required: tuple[str, ...] = ("data",)) -> dict[str, Any]:
     """
     The JSON ``data`` entry of a saved SB3 model, as written (pickled entries still serialized, never unpickled).

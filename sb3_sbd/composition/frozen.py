@@ -16,7 +16,13 @@ from sb3_sbd.common.checks import MAX_LATENT_DIM, check_array, check_count, chec
 from sb3_sbd.common.latent_space import append_latent
 from sb3_sbd.common.normalizer import NORMALIZED_CLIP, OBS_CLIP
 from sb3_sbd.common.numpy_mlp import ACTIVATIONS, mlp_forward
-from sb3_sbd.common.save_util import box_from_fields, read_npz, read_sacsbd_metadata, read_zip_weights, readable_data
+from sb3_sbd.common.save_util import (
+    box_from_fields,
+    read_npz_with_header,
+    read_sacsbd_metadata,
+    read_zip_weights,
+    readable_data,
+)
 from sb3_sbd.sac_sbd.discriminator import gaussian_log_prob, gaussian_parameters
 
 if TYPE_CHECKING:
@@ -326,16 +332,7 @@ class FrozenPrimitive:
     @classmethod
     def _load_npz(cls, path: pathlib.Path) -> FrozenPrimitive:
         where = f"{path}: "
-        arrays = read_npz(path, "sb3-sbd primitive file")
-        try:
-            header = json.loads(str(arrays["header"]))
-        except KeyError:
-            raise ValueError(f"{path} is not an sb3-sbd primitive file: it has no header entry") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise ValueError(f"{path} is not a readable sb3-sbd primitive file: its header is not JSON ({e})") from None
-        if not isinstance(header, dict) or header.get("format") not in _READABLE_FORMATS:
-            found = header.get("format") if isinstance(header, dict) else None
-            raise ValueError(f"{path} is not an sb3-sbd primitive file (format {found!r})")
+        arrays, header = read_npz_with_header(path, "sb3-sbd primitive file", _READABLE_FORMATS)
         n_layers = check_count(header.get("n_layers"), "its header's n_layers", where, maximum=MAX_LAYERS)
         n_disc = check_count(
             header.get("n_discriminator_layers", 0), "its header's n_discriminator_layers", where, 0, MAX_LAYERS

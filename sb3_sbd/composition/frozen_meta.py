@@ -26,7 +26,7 @@ from torch import nn
 from sb3_sbd.common.checks import MAX_LATENT_DIM, check_array, check_count, check_real
 from sb3_sbd.common.latent_space import HybridBox
 from sb3_sbd.common.numpy_mlp import ACTIVATIONS, mlp_forward
-from sb3_sbd.common.save_util import read_npz
+from sb3_sbd.common.save_util import read_npz_with_header
 
 if TYPE_CHECKING:
     from stable_baselines3 import PPO
@@ -166,16 +166,7 @@ class FrozenMetaPolicy:
         variance's sign) and every header field, with a message that names the file and the field.
         """
         where = f"{path}: "
-        arrays = read_npz(path, "sb3-sbd meta policy file")
-        try:
-            header = json.loads(str(arrays["header"]))
-        except KeyError:
-            raise ValueError(f"{path} is not an sb3-sbd meta policy file: it has no header entry") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise ValueError(f"{path} is not a readable sb3-sbd meta policy file: its header is not JSON ({e})") from None
-        if not isinstance(header, dict) or header.get("format") != _FORMAT:
-            found = header.get("format") if isinstance(header, dict) else None
-            raise ValueError(f"{path} is not an sb3-sbd meta policy file (format {found!r})")
+        arrays, header = read_npz_with_header(path, "sb3-sbd meta policy file", (_FORMAT,))
         n_layers = check_count(header.get("n_layers"), "its header's n_layers", where, maximum=MAX_LAYERS)
         norm = header.get("normalization")
         if norm is not None and (not isinstance(norm, dict) or not set(norm) <= {"clip_obs", "epsilon"}):
