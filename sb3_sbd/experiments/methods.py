@@ -423,6 +423,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     return status
 
 
+@dataclass(frozen=True)
+class PlannedRun:
+    """
+    One run of a sweep as ``--resume`` finds it.
+
+    :param argv: its ``rl_zoo3 train`` arguments (with ``-i`` where it resumes)
+    :param checkpoint: the checkpoint it resumes from, or None
+    :param finished: with ``--resume``, the folder of a run of it that reached its target (then it is skipped)
+    """
+
+    argv: list[str]
+    checkpoint: pathlib.Path | None = None
+    finished: pathlib.Path | None = None
+
+
+def plan_run(method: str, task: str, seed: int, log_folder: str | pathlib.Path, args: argparse.Namespace) -> PlannedRun:
+    """
+    The run of a method on a task with a seed, as :func:`sweep` and :func:`ray_runs` start it: with ``--resume``,
+    skipped when a run reached its target, else resumed from the newest checkpoint of its folders (if any).
+    """
+    argv = train_argv(method, task, seed, log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
+    if not args.resume:
+        return PlannedRun(argv)
+    folders = run_folders(log_folder, method, task, seed)
+    steps = run_steps(method, task, args.n_timesteps)
+    if (done := finished_run(folders, steps)) is not None:
+        return PlannedRun(argv, finished=done)
+    if (checkpoint := resume_point(folders)) is not None:
+        return PlannedRun([*argv, *resume_argv(checkpoint, steps)], checkpoint)
+    return PlannedRun(argv)
+
+
 def ray_runs(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo_args: Sequence[str]) -> list[SweepRun]:
     """
     The planned runs as Ray tasks (:mod:`sb3_sbd.experiments.ray_sweep`): with an absolute log folder and RL Zoo's ``--uuid``,
@@ -432,14 +464,11 @@ def ray_runs(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, 
     log_folder = os.path.abspath(args.log_folder)
     runs = []
     for method, task, seed in planned:
-        folders = run_folders(log_folder, method, task, seed) if args.resume else []
-        if args.resume and (done := finished_run(folders, run_steps(method, task, args.n_timesteps))) is not None:
-            print(f"{get_method(method).label} on {task}, seed {seed}: finished already in {done}, skipped")
+        plan = plan_run(method, task, seed, log_folder, args)
+        if plan.finished is not None:
+            print(f"{get_method(method).label} on {task}, seed {seed}: finished already in {plan.finished}, skipped")
             continue
-        run = train_argv(method, task, seed, log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
-        if (checkpoint := resume_point(folders) if args.resume else None) is not None:
-            run += resume_argv(checkpoint, run_steps(method, task, args.n_timesteps))
-        runs.append(SweepRun(method, task, seed, (*run, *zoo_args, "--uuid")))
+        runs.append(SweepRun(method, task, seed, (*plan.argv, *zoo_args, "--uuid")))
     return runs
 
 
@@ -453,14 +482,11 @@ def sweep(planned: Sequence[tuple[str, str, int]], args: argparse.Namespace, zoo
     spent, trained = 0.0, 0
     for k, ((method, task, seed), n) in enumerate(zip(planned, steps, strict=True), 1):
         label = f"run {k} of {len(planned)}: {get_method(method).label} on {task}, seed {seed}, {n:,} steps"
-        folders = run_folders(args.log_folder, method, task, seed) if args.resume else []
-        if args.resume and (done := finished_run(folders, n)) is not None:
-            print(f"{label}: finished already in {done}, skipped")
+        plan = plan_run(method, task, seed, args.log_folder, args)
+        if plan.finished is not None:
+            print(f"{label}: finished already in {plan.finished}, skipped")
             continue
-        run = train_argv(method, task, seed, args.log_folder, args.n_timesteps, args.eval_episodes, args.n_evals)
-        checkpoint = resume_point(folders) if args.resume else None
-        if checkpoint is not None:
-            run += resume_argv(checkpoint, n)
+        run, checkpoint = plan.argv, plan.checkpoint
         left = sum(steps[k - 1 :])
         estimate = f"; about {_duration(spent / trained * left)} left at the speed so far" if trained else ""
         print(f"{label}{' (resumed from ' + str(checkpoint) + ')' if checkpoint else ''}{estimate}", flush=True)
