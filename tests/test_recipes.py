@@ -1,6 +1,7 @@
 """The recipe table (sb3_sbd.experiments.recipes): it covers what the configs compose, agrees with the shipped manifest, and is
 what the recipe command, the recipe script and the method runner train."""
 
+import dataclasses
 import os
 import pathlib
 import subprocess
@@ -88,6 +89,21 @@ def test_a_zfree_name_is_its_recipe_without_z(monkeypatch):
     recipes.check_run("jaco/push-left-zfree", "JacoPush-v0", "left", 0.0, 0)
     with pytest.raises(ValueError, match=r"diversity 0\.0, the run 0\.1"):
         recipes.check_run("jaco/push-left-zfree", "JacoPush-v0", "left", 0.1, 0)
+
+
+def test_the_second_ants_set_is_the_same_recipe_with_its_own_seed(monkeypatch, capsys):
+    assert find_recipe("ant1/up") == dataclasses.replace(find_recipe("ant0/up"), seed=1)
+    assert find_recipe("ant1/up-zfree").seed == 1 and find_recipe("ant1/up-zfree").latent_dim == 0
+    trained: list[list[str]] = []
+    monkeypatch.setattr(recipes, "train", trained.append)
+    assert recipes.main(["train", "ant1/left-zfree"]) == 0
+    assert recipes.main(["train", "ant1/left", "--seed", "7"]) == 0
+    assert [argv[-4:] for argv in trained] == [
+        ["-f", "logs/primitives/ant1-left-zfree", "--seed", "1"],
+        ["-f", "logs/primitives/ant1-left", "--seed", "7"],
+    ]
+    assert recipes.main([]) == 0
+    assert "ant1/up[-div0|-zfree]" in (listing := capsys.readouterr().out) and "agent ant, seed 1," in listing
 
 
 def test_method_runner_trains_missing_primitives_by_the_table(tmp_path, monkeypatch):

@@ -52,6 +52,9 @@ class PrimitiveRecipe:
     :param env_kwargs: arguments of the env beyond its defaults
     :param diversity_coef: the diversity coefficient, or None for the config's
     :param latent_dim: the size of z, or None for the config's (0: no z)
+    :param seed: the seed its shipped run was trained with, the default of ``recipes train``: the Ant Push sets of
+        the two ants (``ant0/up``, ``ant1/up``) are the same recipe trained with other seeds, as the reference trains
+        a separate run per ant
     """
 
     env_id: str
@@ -60,11 +63,15 @@ class PrimitiveRecipe:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     diversity_coef: float | None = None
     latent_dim: int | None = None
+    seed: int = 0
 
-    def train_argv(self, log_folder: str | pathlib.Path, seed: int = 0, hyperparams: Sequence[str] = ()) -> list[str]:
+    def train_argv(
+        self, log_folder: str | pathlib.Path, seed: int | None = None, hyperparams: Sequence[str] = ()
+    ) -> list[str]:
         """
         The arguments of ``rl_zoo3 train`` that train it into ``<log_folder>/sac_sbd/<env_id>_<n>/``.
 
+        :param seed: the run's seed (default: the recipe's)
         :param hyperparams: more ``--hyperparams`` entries (``key:value``), after the recipe's: rl_zoo3 keeps only
             the last ``--hyperparams`` option, so they must be given here rather than after these arguments
         """
@@ -80,12 +87,14 @@ class PrimitiveRecipe:
         ]
         if entries:
             argv += ["--hyperparams", *entries]
-        return [*argv, "-f", str(log_folder), "--seed", str(seed)]
+        return [*argv, "-f", str(log_folder), "--seed", str(self.seed if seed is None else seed)]
 
-    def command(self, log_folder: str | pathlib.Path, seed: int = 0) -> str:
+    def command(self, log_folder: str | pathlib.Path, seed: int | None = None) -> str:
         """The ``rl_zoo3 train`` command line, as a shell takes it."""
         return command_line(self.train_argv(log_folder, seed))
 
+
+ANT_DIRECTIONS = ("up", "down", "left", "right")
 
 #: The primitives of hyperparams/ppo.yml and ppo_modular.yml, by name (without ``-div0`` or ``-zfree``).
 RECIPES = {
@@ -93,7 +102,9 @@ RECIPES = {
     "jaco/place-center": PrimitiveRecipe("JacoPlaceCenter-v0", "right"),
     "jaco/place-towards-arm": PrimitiveRecipe("JacoPlaceTowardsArm-v0", "right"),
     "jaco/push-left": PrimitiveRecipe("JacoPush-v0", "left"),  # arm="left" is the env's default
-    **{f"ant/{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0", "ant") for d in ("up", "down", "left", "right")},
+    **{f"ant/{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0", "ant") for d in ANT_DIRECTIONS},
+    # Ant Push's primitives: a set per ant, each its own run (the reference's ant-1 and ant-2 runs)
+    **{f"ant{i}/{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0", "ant", seed=i) for i in (0, 1) for d in ANT_DIRECTIONS},
 }
 
 
@@ -156,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     run = commands.add_parser("train", help="train one primitive through RL Zoo (other arguments go to rl_zoo3 train)")
     run.add_argument("name", help=f"one of {', '.join(RECIPES)}, each also with {DIV0} or {ZFREE}")
     run.add_argument("-f", "--log-folder", help="where the run goes (default: logs/primitives/<name with - for />)")
-    run.add_argument("--seed", type=int, default=0, help="the run's seed")
+    run.add_argument("--seed", type=int, help="the run's seed (default: the recipe's, 0 but for ant1/*)")
     run.add_argument("-params", "--hyperparams", nargs="+", default=[], help="key:value settings, after the recipe's")
     args, zoo_args = parser.parse_known_args(argv)
     if args.command != "train":
@@ -164,7 +175,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"unrecognized arguments: {' '.join(zoo_args)}")
         for name, recipe in RECIPES.items():
             kwargs = f" {recipe.env_kwargs}" if recipe.env_kwargs else ""
-            print(f"{name + '[-div0|-zfree]':36s} {recipe.env_id}{kwargs}, agent {recipe.agent}, hyperparams/{recipe.config}")
+            seed = f", seed {recipe.seed}" if recipe.seed else ""
+            print(
+                f"{name + '[-div0|-zfree]':36s} {recipe.env_id}{kwargs}, agent {recipe.agent}{seed}, "
+                f"hyperparams/{recipe.config}"
+            )
         return 0
     chosen = find_recipe(args.name)
     if chosen is None:
