@@ -25,6 +25,7 @@ from typing import Any
 
 import gymnasium as gym
 from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import load_results
 from stable_baselines3.common.vec_env import VecNormalize
@@ -35,7 +36,9 @@ from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL
 from sb3_sbd.common.episodes import predictor_policy, run_episode
 from sb3_sbd.common.progress import ProgressLog
 from sb3_sbd.common.rendering import check_rendering, save_video
+from sb3_sbd.common.safe_yaml import read_python_value
 from sb3_sbd.composition import FlatHybridAction, HierarchicalSkillEnv
+from sb3_sbd.composition.advantages import EpisodeAdvantageNormalization
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.composition.meta_policy import MetaPolicy
 from sb3_sbd.composition.shipped import close_primitive_names, served_agents, shipped_primitives
@@ -49,8 +52,12 @@ from sb3_sbd.experiments.zoo import unknown_env_message, yml_entry
 METHOD = {False: "modular-sbd", True: "modular"}
 PPO_SETTINGS = (
     "learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "vf_coef", "ent_coef",
-    "max_grad_norm",
+    "max_grad_norm", "normalize_advantage",
 )  # fmt: skip
+#: The HierarchicalSkillEnv arguments of a yml entry taken beside its primitives and T_low (the AntPush entries set
+#: the reference's: an unbounded z, the time limit as terminal), and the callbacks that change what is trained
+ENV_OPTIONS = ("latent_bound", "timeout_as_terminal")
+TRAINING_CALLBACKS = {"sb3_sbd.composition.advantages.EpisodeAdvantageNormalization": EpisodeAdvantageNormalization}
 
 
 def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
@@ -62,7 +69,27 @@ def task_defaults(task: str, modular: bool) -> tuple[dict[str, list[str]], int]:
 def ppo_settings(env_id: str, modular: bool) -> dict[str, Any]:
     """PPO's settings in the task's yml entry (the file's ``default`` entry for other envs)."""
     entry = yml_entry(get_method(METHOD[modular]).config_path, env_id)
-    return {key: entry[key] for key in PPO_SETTINGS if key in entry}
+    settings = {key: entry[key] for key in PPO_SETTINGS if key in entry}
+    if "policy_kwargs" in entry:  # a "dict(...)" string, read without running it
+        settings["policy_kwargs"] = read_python_value(entry["policy_kwargs"])
+    return settings
+
+
+def env_options(env_id: str, modular: bool) -> dict[str, Any]:
+    """The task entry's ``HierarchicalSkillEnv`` arguments of :data:`ENV_OPTIONS` ({} for envs without an entry)."""
+    if env_id not in TASKS:
+        return {}
+    kwargs = hierarchical_kwargs(hyperparams(METHOD[modular], env_id))
+    return {key: kwargs[key] for key in ENV_OPTIONS if key in kwargs}
+
+
+def training_callbacks(env_id: str, modular: bool) -> list[BaseCallback]:
+    """The callbacks of :data:`TRAINING_CALLBACKS` that the task's yml entry lists (per-episode advantages)."""
+    entry = yml_entry(get_method(METHOD[modular]).config_path, env_id)
+    listed = entry.get("callback") or []
+    items = listed if isinstance(listed, list) else [listed]
+    names = [next(iter(item)) if isinstance(item, dict) else item for item in items]
+    return [TRAINING_CALLBACKS[name]() for name in names if name in TRAINING_CALLBACKS]
 
 
 def normalize_settings(env_id: str, modular: bool) -> dict[str, Any] | None:
@@ -202,11 +229,16 @@ def agents_message(env_id: str, primitives: dict[str, list[str]]) -> str | None:
 
 
 def wrap(
-    env: gym.Env, primitives: dict[str, list[str]], skill_interval: int, behavior: bool, allow_other_agents: bool = False
+    env: gym.Env,
+    primitives: dict[str, list[str]],
+    skill_interval: int,
+    behavior: bool,
+    allow_other_agents: bool = False,
+    **options: Any,
 ) -> gym.Env:
-    """The meta-level env PPO trains on."""
+    """The meta-level env PPO trains on (``options``: further ``HierarchicalSkillEnv`` arguments)."""
     hierarchical = HierarchicalSkillEnv(
-        env, primitives, skill_interval=skill_interval, behavior=behavior, allow_other_agents=allow_other_agents
+        env, primitives, skill_interval=skill_interval, behavior=behavior, allow_other_agents=allow_other_agents, **options
     )
     return FlatHybridAction(hierarchical) if behavior else hierarchical
 
@@ -252,7 +284,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         yml_primitives and bool(hierarchical_kwargs(hyperparams(METHOD[args.modular], args.env)).get("allow_other_agents"))
     )
     wrapper = functools.partial(
-        wrap, primitives=primitives, skill_interval=skill_interval, behavior=behavior, allow_other_agents=allow_other
+        wrap,
+        primitives=primitives,
+        skill_interval=skill_interval,
+        behavior=behavior,
+        allow_other_agents=allow_other,
+        **env_options(args.env, args.modular),
     )
     try:  # what the primitives refuse (another agent's, a wrong shape), said before training
         wrapper(gym.make(args.env.split(":")[-1])).close()
@@ -272,7 +309,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     model = PPO(MetaPolicy, env, seed=args.seed, verbose=args.verbose, device="cpu", **settings)
     skills = {agent: [pathlib.Path(path).name for path in paths] for agent, paths in primitives.items()}
     print(f"{method} on {args.env}: skills {skills}, T_low = {skill_interval}, {args.timesteps:,} meta steps")
-    model.learn(args.timesteps, callback=ProgressLog(prefix="  training: "))
+    model.learn(args.timesteps, callback=[ProgressLog(prefix="  training: "), *training_callbacks(args.env, args.modular)])
     model.save(log_dir / "meta_policy.zip")
     # weights and normalisation statistics only: what evaluation and the video run, and what a release ships
     meta = freeze_meta_policy(model, metadata={"env": args.env, "method": method, "seed": args.seed})

@@ -74,9 +74,18 @@ AntPush-v0:
   batch_size: 200
   n_epochs: 50
   n_timesteps: !!float 2e5  # 2e5 meta steps = 1M env steps at T_low = 5 (the reference's budget)
-  callback:  # every 20k meta steps = 100k env steps
-    - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:
+  # The reference's meta PPO (rl/meta_ppo_agent.py, rl/policies/ of clvrai/coordination; docs/composition.md,
+  # "The reference's meta policy"): 2 x 64 actor and critic, the categorical entropies
+  # scaled by 10 and the entropy term added to the loss (so minimised: SB3 subtracts ent_coef x entropy, hence the
+  # minus), advantages normalised per episode (the callback below) rather than per minibatch. The Jaco entries keep
+  # the settings their shipped meta policies were trained with.
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), categorical_entropy_scale=10.0)"
+  ent_coef: !!float -1e-4
+  normalize_advantage: false
+  callback:
+    - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:  # every 20k meta steps = 100k env steps
         save_freq: 20000
+    - sb3_sbd.composition.advantages.EpisodeAdvantageNormalization
   env_wrapper:
     - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
@@ -91,4 +100,5 @@ AntPush-v0:
             - ant/left-div0
             - ant/right-div0
         skill_interval: 5
+        timeout_as_terminal: true  # the time limit is terminal at the meta level, as in the reference
         behavior: false

@@ -335,8 +335,9 @@ def test_a_clamp_that_pins_most_targets_warns_once():
         ({"allow_other_agents": "false"}, "allow_other_agents must be True or False, got 'false'"),
         ({"behavior": "False"}, "behavior must be True or False, got 'False'"),
         ({"zero_z": 1}, "zero_z must be True or False, got 1"),
-        ({"latent_bound": 0}, "latent_bound must be a finite number > 0, got 0"),
-        ({"latent_bound": float("nan")}, "latent_bound must be a finite number > 0"),
+        ({"timeout_as_terminal": "yes"}, "timeout_as_terminal must be True or False, got 'yes'"),
+        ({"latent_bound": 0}, "latent_bound must be a number > 0, got 0"),
+        ({"latent_bound": float("nan")}, "latent_bound must be a number > 0"),
     ],
 )
 def test_hierarchical_env_flags_are_booleans(kwargs, message):

@@ -193,7 +193,9 @@ def test_zoo_config_matches_the_paper_and_the_example() -> None:
             params = config[env_id]
             assert get_class_by_name(params["policy"]) is MetaPolicy
             assert params["learning_rate"] == 3e-4 and params["clip_range"] == 0.2 and params["gae_lambda"] == 0.95
-            assert params["gamma"] == 0.99 and params["vf_coef"] == 0.5 and params["ent_coef"] == 1e-4
+            assert params["gamma"] == 0.99 and params["vf_coef"] == 0.5
+            # AntPush: the reference's sign, the entropy term added to the loss (tests/test_meta_reference.py)
+            assert params["ent_coef"] == (-1e-4 if env_id == "AntPush-v0" else 1e-4)
             assert params["normalize"] == {"norm_obs": True, "norm_reward": False, "clip_obs": 5.0}
             assert eval(params["monitor_kwargs"]) == {"info_keywords": ("is_success",)}
             hierarchical = params["env_wrapper"][0]["sb3_sbd.composition.HierarchicalSkillEnv"]
@@ -206,6 +208,15 @@ def test_zoo_config_matches_the_paper_and_the_example() -> None:
             assert hierarchical.get("behavior", True) is not modular
             assert (len(params["env_wrapper"]) == 1) is modular  # FlatHybridAction for Modular-SBD only
             assert callable(get_wrapper_class(params))
+            # the example trains what the entry does, the reference's settings of the AntPush entries included
+            settings = compose.ppo_settings(env_id, modular)
+            assert settings["ent_coef"] == params["ent_coef"]
+            assert settings.get("normalize_advantage", True) is params.get("normalize_advantage", True)
+            assert ("policy_kwargs" in settings) is ("policy_kwargs" in params)
+            assert compose.env_options(env_id, modular) == {
+                key: hierarchical[key] for key in ("latent_bound", "timeout_as_terminal") if key in hierarchical
+            }
+            assert bool(compose.training_callbacks(env_id, modular)) is (env_id == "AntPush-v0")
 
 
 @pytest.mark.parametrize("modular", [False, True])

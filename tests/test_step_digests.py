@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import sb3_sbd
+from sb3_sbd.common.latent_space import HybridBox
 from sb3_sbd.envs import ENV_IDS
 
 # RL Zoo patches gymnasium's TimeLimit on import (its infos gain "TimeLimit.truncated"), and make_composed_env imports
@@ -66,7 +67,8 @@ def episode_digest(env: gym.Env, seed: int, episodes: int = EPISODES) -> str:
     """
     sha256 of ``episodes`` seeded episodes: every reset's (obs, info) and every step's (obs, reward, terminated,
     truncated, info), Monitor's wall-clock time left out. Box actions (HybridBox ones too) are drawn uniformly from
-    the box widened by half its range on either side, so that the clipping is exercised; others by the seeded space.
+    the box widened by half its range on either side, so that the clipping is exercised (an unbounded z: from +-4.5,
+    the widened +-3 of a bounded one); others by the seeded space.
 
     :param env: the env, freshly made
     :param seed: seed of the first reset (the next ones continue its generator) and of the actions
@@ -81,8 +83,11 @@ def episode_digest(env: gym.Env, seed: int, episodes: int = EPISODES) -> str:
         done = False
         while not done:
             if isinstance(space, gym.spaces.Box):
-                half = 0.5 * (space.high - space.low)
-                action = rng.uniform(space.low - half, space.high + half).astype(space.dtype)
+                low, high = space.low, space.high
+                if isinstance(space, HybridBox) and not space.latent_bounded:  # z drawn as from the old +-3 box
+                    low, high = np.maximum(low, -3.0), np.minimum(high, 3.0)
+                half = 0.5 * (high - low)
+                action = rng.uniform(low - half, high + half).astype(space.dtype)
             else:
                 action = space.sample()
             obs, reward, terminated, truncated, info = env.step(action)

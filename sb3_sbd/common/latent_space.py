@@ -9,6 +9,7 @@ observation; agent i's z at entries ``i * d .. (i + 1) * d - 1`` of it) has one 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, TypeVar
 
@@ -137,6 +138,10 @@ def latent_state(
     return z
 
 
+#: The Box bound of unbounded embedding entries in a :class:`HybridBox`: the largest finite float32
+UNBOUNDED_LATENT = float(np.finfo(np.float32).max)
+
+
 class HybridBox(spaces.Box):
     """
     A flat Box holding one skill index per agent followed by one behavior embedding per agent.
@@ -145,25 +150,33 @@ class HybridBox(spaces.Box):
     and stores it as one); the remaining ``n_agents * latent_dim`` entries are the embeddings, agent by agent,
     bounded to ``[-latent_bound, latent_bound]``.
 
+    Unbounded embeddings (``latent_bound=None`` or ``math.inf``; then ``latent_bound`` is ``math.inf``): SB3 refuses
+    a Box with infinite bounds, so the Box's bounds of those entries are the largest finite float32
+    (:data:`UNBOUNDED_LATENT`), which PPO's clipping leaves every finite sample within, and :meth:`split` clips
+    nothing.
+
     :param skill_counts: number of skills of each agent (m_1, ..., m_N)
     :param latent_dim: size of each agent's behavior embedding
-    :param latent_bound: bound of every embedding entry
+    :param latent_bound: bound of every embedding entry; None or ``math.inf``: unbounded
     :param seed: seed of the space's sampler
     """
 
     def __init__(
-        self, skill_counts: Sequence[int], latent_dim: int, latent_bound: float = 3.0, seed: int | None = None
+        self, skill_counts: Sequence[int], latent_dim: int, latent_bound: float | None = 3.0, seed: int | None = None
     ) -> None:
         counts = tuple(int(count) for count in skill_counts)
         if len(counts) == 0 or min(counts) < 1:
             raise ValueError(f"Every agent needs at least one skill, got skill counts {counts}")
         if latent_dim < 1:
             raise ValueError(f"latent_dim must be a positive integer, got {latent_dim}")
-        if not np.isfinite(latent_bound) or latent_bound <= 0:
-            raise ValueError(f"latent_bound must be a finite positive number, got {latent_bound}")
+        if latent_bound is None:
+            latent_bound = math.inf
+        if np.isnan(latent_bound) or latent_bound <= 0:
+            raise ValueError(f"latent_bound must be a positive number (None or inf: unbounded), got {latent_bound}")
+        box_bound = min(float(latent_bound), UNBOUNDED_LATENT)
         n_latent = len(counts) * latent_dim
-        low = np.concatenate([np.zeros(len(counts)), np.full(n_latent, -latent_bound)]).astype(np.float32)
-        high = np.concatenate([np.asarray(counts) - 1.0, np.full(n_latent, latent_bound)]).astype(np.float32)
+        low = np.concatenate([np.zeros(len(counts)), np.full(n_latent, -box_bound)]).astype(np.float32)
+        high = np.concatenate([np.asarray(counts) - 1.0, np.full(n_latent, box_bound)]).astype(np.float32)
         super().__init__(low=low, high=high, dtype=np.float32, seed=seed)
         self.skill_counts = counts
         self.latent_dim = int(latent_dim)
@@ -174,10 +187,15 @@ class HybridBox(spaces.Box):
     def n_agents(self) -> int:
         return len(self.skill_counts)
 
+    @property
+    def latent_bounded(self) -> bool:
+        """Whether the embeddings are bounded (clipped to ``+-latent_bound``)."""
+        return math.isfinite(self.latent_bound)
+
     def split(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
-        Skill indices (rounded and clipped to each agent's range) and embeddings (clipped to the bound) of a flat
-        action.
+        Skill indices (rounded and clipped to each agent's range) and embeddings (clipped to the bound, if bounded)
+        of a flat action.
 
         :param action: flat action(s), shape ``(..., n_agents * (1 + latent_dim))``
         :return: skills of shape ``(..., n_agents)`` (int64) and embeddings of shape ``(..., n_agents, latent_dim)``
@@ -203,7 +221,7 @@ class HybridBox(spaces.Box):
         return np.concatenate([skills, flat], axis=-1)
 
     def sample(self, mask: None = None, probability: None = None) -> np.ndarray:
-        """A uniformly drawn skill per agent and embeddings drawn from the prior N(0, I), clipped to the bound."""
+        """A uniformly drawn skill per agent and embeddings drawn from the prior N(0, I), clipped to the bound (if any)."""
         if mask is not None or probability is not None:
             raise ValueError("HybridBox.sample() takes no mask or probability")
         skills = self.np_random.integers(self.skill_counts)

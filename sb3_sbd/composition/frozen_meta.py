@@ -9,7 +9,9 @@ A shipped meta policy is evaluated without training and without unpickling anyth
 
 ``predict`` takes the raw meta observation (what :class:`~sb3_sbd.composition.HierarchicalSkillEnv` returns),
 normalises it as ``VecNormalize`` did in training, and returns what ``PPO.predict(obs, deterministic=True)``
-returns on the normalised observation: the argmax skill of each agent and the mean z (the paper's evaluation).
+returns on the normalised observation: the argmax skill of each agent and the mean z (the paper's evaluation),
+clipped to the action space's bound when z has one. A meta policy with a state-dependent log-std is frozen the same
+way: only the logits and means of its action net are kept.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from sb3_sbd.common.checks import MAX_LATENT_DIM, check_array, check_count, chec
 from sb3_sbd.common.latent_space import HybridBox
 from sb3_sbd.common.numpy_mlp import ACTIVATIONS, mlp_forward
 from sb3_sbd.common.save_util import read_npz_with_header
+from sb3_sbd.composition.meta_policy import HybridDistribution
 
 if TYPE_CHECKING:
     from stable_baselines3 import PPO
@@ -144,7 +147,7 @@ class FrozenMetaPolicy:
                     "type": "HybridBox",
                     "skill_counts": list(space.skill_counts),
                     "latent_dim": space.latent_dim,
-                    "latent_bound": space.latent_bound,
+                    "latent_bound": space.latent_bound if space.latent_bounded else None,  # None: unbounded
                 }
                 if isinstance(space, HybridBox)
                 else {"type": "MultiDiscrete", "nvec": space.nvec.tolist()}
@@ -208,7 +211,9 @@ def _action_space(described: Any, where: str) -> HybridBox | spaces.MultiDiscret
     if described["type"] == "MultiDiscrete":
         return spaces.MultiDiscrete(counts)
     latent_dim = check_count(described.get("latent_dim"), "its action_space's latent_dim", where, maximum=MAX_LATENT_DIM)
-    bound = check_real(described.get("latent_bound"), "its action_space's latent_bound", where, minimum=0.0, strict=True)
+    bound = described.get("latent_bound")
+    if bound is not None:  # None: an unbounded z (files written before it existed always hold a number)
+        bound = check_real(bound, "its action_space's latent_bound", where, minimum=0.0, strict=True)
     return HybridBox(counts, latent_dim, bound)
 
 
@@ -226,6 +231,8 @@ def _mode(out: np.ndarray, space: HybridBox | spaces.MultiDiscrete) -> np.ndarra
     if not isinstance(space, HybridBox):
         return skills.astype(np.int64)
     means = out[:, bounds[-1] :]
+    if not space.latent_bounded:  # PPO.predict's clip to the Box's float32-max bounds changes no finite mean
+        return np.concatenate([skills.astype(np.float32), means], axis=1)
     # PPO.predict clips Box actions to their bounds: the skill entries are in range, the means are clipped
     return np.clip(np.concatenate([skills.astype(np.float32), means], axis=1), space.low, space.high)
 
@@ -255,6 +262,11 @@ def freeze_meta_policy(
     if len(layers) + sum(isinstance(m, (nn.ReLU, nn.Tanh)) for m in modules) != len(modules) or len(activations) > 1:
         raise ValueError("freeze_meta_policy needs an MLP actor of Linear layers and one activation (ReLU or Tanh)")
     weights = [(m.weight.detach().cpu().numpy(), m.bias.detach().cpu().numpy()) for m in layers]
+    distribution = policy.action_dist
+    if isinstance(distribution, HybridDistribution) and distribution.state_dependent_log_std:
+        # the deterministic actor needs the logits and the means only: the log-std outputs (the last block) stay behind
+        kept = distribution.n_outputs - distribution.latent_size
+        weights[-1] = (weights[-1][0][:kept], weights[-1][1][:kept])
     env = model.get_env()
     if vec_normalize is None and env is not None:
         vec_normalize = unwrap_vec_normalize(env)

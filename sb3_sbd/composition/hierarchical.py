@@ -46,8 +46,9 @@ class HierarchicalSkillEnv(gym.Wrapper):
       act on their own agents' sub-vectors of the full observation.
     - Reward: the sum of env rewards over the interval. An episode that ends inside an interval ends the meta step.
     - ``info``: the env's info of the last step (``is_success`` and the reward terms), plus ``skills`` (the chosen
-      index per agent), ``skill_names``, ``z`` (with ``behavior=True``: the behavior embedding the meta policy chose for each
-      agent, clipped to the bound, shape ``(n_agents, latent_dim)``) and ``env_steps`` (env steps this meta step took).
+      index per agent), ``skill_names``, ``z`` (with ``behavior=True``: the behavior embedding the meta policy chose
+      for each agent, clipped to the bound if there is one, shape ``(n_agents, latent_dim)``) and ``env_steps`` (env
+      steps this meta step took).
 
     Primitives are given per agent name, as saved SACSBD zips, ``.npz`` files of ``FrozenPrimitive.save``,
     SACSBD models or ``FrozenPrimitive`` objects; a skill's index is its position in the agent's list. They run in
@@ -61,7 +62,11 @@ class HierarchicalSkillEnv(gym.Wrapper):
     :param behavior: whether the meta policy chooses the behavior embeddings (False: the Modular baseline, whose
         primitives may be trained without z; True needs primitives that take z)
     :param latent_bound: bound of every entry of z in the action space (z is clipped to it); 3 is three standard
-        deviations of the prior N(0, I) the primitives were trained with
+        deviations of the prior N(0, I) the primitives were trained with. None (or ``math.inf``): z is unbounded
+        and reaches the primitives unclipped, as in the reference implementation, where each primitive's own input
+        normalisation clips it (``FrozenPrimitive``'s normalisation: the raw input to +-200, the normalised one to
+        +-5); the ``z`` space is then ``Box(-inf, inf)`` and :class:`FlatHybridAction` makes an unbounded
+        :class:`HybridBox` of it
     :param allow_other_agents: let a primitive act for another agent of the env than the one it was trained for
         (a right-arm primitive on the left arm). By default a primitive whose metadata names an agent of this env
         (``metadata["agent"]``, written by ``python -m sb3_sbd ship`` and kept in the manifest) is refused on the others; a
@@ -71,6 +76,10 @@ class HierarchicalSkillEnv(gym.Wrapper):
     :param zero_z: give every primitive z = 0 whatever the meta policy chose (the action space is unchanged): the
         stage analysis's test of whether a Modular-SBD meta policy uses z (also settable later with
         :meth:`set_zero_z`, e.g. ``vec_env.env_method("set_zero_z", True)``)
+    :param timeout_as_terminal: end an episode that the env truncates (its time limit) as terminated instead, so
+        that PPO does not bootstrap the last meta step from the value of the last observation: the reference
+        implementation's meta policy treats the time limit as a terminal state. ``info["TimeLimit.truncated"]`` of
+        such a step is False
     """
 
     def __init__(
@@ -79,10 +88,11 @@ class HierarchicalSkillEnv(gym.Wrapper):
         primitives: Mapping[str, Sequence[PrimitiveLike]],
         skill_interval: int = DEFAULT_SKILL_INTERVAL,
         behavior: bool = True,
-        latent_bound: float = 3.0,
+        latent_bound: float | None = 3.0,
         allow_other_agents: bool = False,
         meta_obs_indices: Sequence[int] | np.ndarray | None = None,
         zero_z: bool = False,
+        timeout_as_terminal: bool = False,
     ) -> None:
         super().__init__(env)
         check_skill_interval(skill_interval)
@@ -105,8 +115,16 @@ class HierarchicalSkillEnv(gym.Wrapper):
         self.behavior = check_flag(behavior, "behavior", "HierarchicalSkillEnv: ")
         self.allow_other_agents = check_flag(allow_other_agents, "allow_other_agents", "HierarchicalSkillEnv: ")
         zero_z = check_flag(zero_z, "zero_z", "HierarchicalSkillEnv: ")
-        # 0 would clip every z to 0; NaN would pass every z through NaN
-        latent_bound = check_real(latent_bound, "latent_bound", "HierarchicalSkillEnv: ", minimum=0.0, strict=True)
+        self.timeout_as_terminal = check_flag(timeout_as_terminal, "timeout_as_terminal", "HierarchicalSkillEnv: ")
+        # 0 would clip every z to 0; NaN would pass every z through NaN; None or inf: unbounded
+        latent_bound = check_real(
+            math.inf if latent_bound is None else latent_bound,
+            "latent_bound",
+            "HierarchicalSkillEnv: ",
+            minimum=0.0,
+            strict=True,
+            allow_inf=True,
+        )
         self.skills: tuple[tuple[FrozenPrimitive, ...], ...] = tuple(
             tuple(as_primitive(p) for p in primitives[name]) for name in names
         )
@@ -128,6 +146,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
             self.latent_dim = 0
             self.action_space = skill_space
         self.latent_bound = float(latent_bound)
+        self._clip_z = math.isfinite(self.latent_bound)
         self.zero_z = zero_z
         self.meta_obs_indices = self._meta_indices(env, meta_obs_indices)
         # the whole observation in order (every env but AntPush): hand it on without a copy at every step
@@ -204,7 +223,8 @@ class HierarchicalSkillEnv(gym.Wrapper):
             latents = latents.reshape(n_agents, self.latent_dim)
             if not np.isfinite(latents).all():
                 raise ValueError(f"The behavior embeddings z of the meta action hold NaN or infinite values: {latents}")
-            latents = np.minimum(np.maximum(latents, -self.latent_bound), self.latent_bound)
+            if self._clip_z:
+                latents = np.minimum(np.maximum(latents, -self.latent_bound), self.latent_bound)
         else:
             skills, latents = _skill_indices(action, self.skill_counts), None
         return skills, latents
@@ -243,6 +263,10 @@ class HierarchicalSkillEnv(gym.Wrapper):
             env_steps += 1
         self._obs = obs
         info = dict(info)
+        if self.timeout_as_terminal and truncated and not terminated:
+            terminated, truncated = True, False
+            if "TimeLimit.truncated" in info:  # RL Zoo's patch of TimeLimit adds it; it would read as a truncation
+                info["TimeLimit.truncated"] = False
         info["skills"] = np.array(skills)
         info["skill_names"] = tuple(names[skill] for names, skill in zip(self.skill_names, skills, strict=True))
         if latents is not None:
