@@ -89,17 +89,17 @@ AntPush-v0:
     - sb3_sbd.composition.advantages.EpisodeAdvantageNormalization
   env_wrapper:
     - sb3_sbd.composition.HierarchicalSkillEnv:
-        primitives:
+        primitives:  # a set per ant, each direction its own run (the reference's ant-1 and ant-2 runs), 500k steps
           ant0:
-            - ant/up
-            - ant/down
-            - ant/left
-            - ant/right
+            - ant0/up
+            - ant0/down
+            - ant0/left
+            - ant0/right
           ant1:
-            - ant/up
-            - ant/down
-            - ant/left
-            - ant/right
+            - ant1/up
+            - ant1/down
+            - ant1/left
+            - ant1/right
         skill_interval: 5
         timeout_as_terminal: true  # the time limit is terminal at the meta level, as in the reference
         latent_bound: null  # z unbounded, as in the reference; each primitive's input normalisation clips it (+-200 raw, +-5 normalised)

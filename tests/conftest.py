@@ -17,5 +17,5 @@ def without_shipped_ants(monkeypatch) -> None:
     """The shipped set without the Ant primitives, as if they had not been shipped (what the method runner sees)."""
     from sb3_sbd.experiments import methods
 
-    names = [name for name in methods.shipped_primitives() if not name.startswith("ant/")]
+    names = [name for name in methods.shipped_primitives() if not name.startswith(("ant/", "ant0/", "ant1/"))]
     monkeypatch.setattr(methods, "shipped_primitives", lambda: names)

@@ -416,11 +416,13 @@ def test_missing_primitives_say_which_command_makes_them(tmp_path, monkeypatch, 
 def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path, monkeypatch, capsys, without_shipped_ants):
     monkeypatch.chdir(tmp_path)
     assert main(["primitives", "modular-sbd", "AntPush-v0", "-n", "20", "--verbose", "0"]) == 0
-    for direction in ("Up", "Down", "Left", "Right"):
-        run = tmp_path / "logs" / "primitives" / f"ant-{direction.lower()}" / "sac_sbd" / f"AntMove{direction}-v0_1"
-        assert SACSBD.load(run / f"AntMove{direction}-v0.zip").diversity_coef == 0.1
+    for ant in (0, 1):  # a set per ant, as the reference trains them
+        for direction in ("Up", "Down", "Left", "Right"):
+            run = tmp_path / "logs" / "primitives" / f"ant{ant}-{direction.lower()}" / "sac_sbd" / f"AntMove{direction}-v0_1"
+            model = SACSBD.load(run / f"AntMove{direction}-v0.zip")
+            assert (model.diversity_coef, model.seed) == (0.1, ant), "each ant's set is the recipe with its own seed"
     out = capsys.readouterr().out
-    assert "Ship it: python -m sb3_sbd ship logs/primitives/ant-up/sac_sbd/AntMoveUp-v0_<n> --name ant/up" in out
+    assert "Ship it: python -m sb3_sbd ship logs/primitives/ant1-up/sac_sbd/AntMoveUp-v0_<n> --name ant1/up" in out
 
 
 def test_missing_primitive_says_how_to_make_it():

@@ -114,18 +114,18 @@ def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch,
     assert compose.main(["--env", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
     assert "needs primitives that do not exist" in err
-    assert "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 -f logs/primitives/ant-up --seed 0, then" in err
+    assert "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 -f logs/primitives/ant0-up --seed 0, then" in err
     assert compose.main(["--env", "AntPush-v0", "--modular"]) == 2
     assert "--hyperparams diversity_coef:0.0" in capsys.readouterr().err
 
 
 def test_missing_primitives_are_made_by_the_recipe_table(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setitem(RECIPES, "ant/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
+    monkeypatch.setitem(RECIPES, "ant0/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
     assert compose.main(["--env", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
-    assert RECIPES["ant/up"].command("logs/primitives/ant-up") in err
-    assert "--env AntMove-v0 --env-kwargs" in err and "--env AntMoveUp-v0" not in err
+    assert RECIPES["ant0/up"].command("logs/primitives/ant0-up") in err
+    assert "--env AntMove-v0 --env-kwargs" in err and "--env AntMoveUp-v0 -f logs/primitives/ant0-up" not in err
 
 
 def test_ant_push_composes_the_shipped_primitives(tmp_path, capsys) -> None:

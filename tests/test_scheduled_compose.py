@@ -5,6 +5,7 @@ import re
 import pytest
 
 from sb3_sbd.experiments import cli
+from sb3_sbd.experiments.diagnostics import scheduled_compose
 
 
 def rates(out: str) -> list[float]:
@@ -12,16 +13,22 @@ def rates(out: str) -> list[float]:
     return [float(x) for x in out.strip().splitlines()[-1].strip("| ").split(" | ")]
 
 
-@pytest.mark.parametrize(("modular", "name"), [(False, "ant/right"), (True, "ant/right-div0")])
-def test_ant_push_runs_both_ants_right(capsys, modular, name):
+@pytest.mark.parametrize(("modular", "names"), [(False, "ant0/right, ant1/right"), (True, "ant/right-div0, ant/right-div0")])
+def test_ant_push_runs_both_ants_right(capsys, modular, names):
     argv = ["scheduled_compose", "--env", "AntPush-v0", "--episodes", "2", *(["--modular"] if modular else [])]
     assert cli.main(argv) == 0
     out = capsys.readouterr().out
-    assert f"both ants {name}, z = 0, 2 episodes" in out
+    assert f"both ants right ({names}), z = 0, 2 episodes" in out
     assert "| box moved 1 m | box turned | part 0 at goal | part 1 at goal | ant0 lagged | ant fell | success |" in out
     row = rates(out)
     assert len(row) == 7 and all(rate in (0.0, 0.5, 1.0) for rate in row)  # two episodes
     assert row[0] == 1.0, "both shipped right primitives walk the box at least 1 m towards its goal"
+
+
+def test_the_right_skill_is_found_by_its_direction():
+    assert scheduled_compose.right_skill(["ant1/up", "ant1/right-zfree", "ant1/left"]) == "ant1/right-zfree"
+    with pytest.raises(ValueError, match="No right primitive"):
+        scheduled_compose.right_skill(["ant/up", "ant/upright"])
 
 
 def test_pick_push_place_schedule_switches_to_place(capsys):

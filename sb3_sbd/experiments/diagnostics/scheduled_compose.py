@@ -113,13 +113,22 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def push_right(args: argparse.Namespace, primitives: dict[str, list[str]], env: gym.Env, core: Any) -> int:
-    """Ant Push with both ants on their "right" skill (``ant/right``, Modular: ``ant/right-div0``) for whole episodes."""
-    name = "ant/right-div0" if args.modular else "ant/right"
-    right = np.array([names.index(name) for names in primitives.values()])
+    """Ant Push with both ants on their "right" skill (``ant0/right``, Modular: ``ant0/right-zfree``) for whole episodes."""
+    chosen = {agent: right_skill(names) for agent, names in primitives.items()}
+    right = np.array([primitives[agent].index(name) for agent, name in chosen.items()])
     rows = [ant_push_outcome(run_episode(env, lambda _: right, seed=args.seed + k), core) for k in range(args.episodes)]
-    print(f"{args.env} {primitives}: both ants {name}, z = 0, {args.episodes} episodes")
+    print(f"{args.env}: both ants right ({', '.join(chosen.values())}), z = 0, {args.episodes} episodes")
     print_rates(rows)
     return 0
+
+
+def right_skill(names: Sequence[str]) -> str:
+    """The primitive of an ant's skill list that walks right (+x): ``ant0/right``, ``ant/right-div0``, ..."""
+    for name in names:
+        direction = str(name).rsplit("/", 1)[-1]
+        if direction == "right" or direction.removesuffix("-div0").removesuffix("-zfree") == "right":
+            return str(name)
+    raise ValueError(f"No right primitive among {list(names)}")
 
 
 if __name__ == "__main__":
