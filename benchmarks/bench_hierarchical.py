@@ -31,7 +31,7 @@ from rl_zoo3.utils import get_wrapper_class
 
 from sb3_sbd.composition import HierarchicalSkillEnv
 from sb3_sbd.experiments.composed_env import compose
-from sb3_sbd.experiments.methods import hyperparams
+from sb3_sbd.experiments.registry import hyperparams
 
 CONFIGS = (
     "JacoPickPushPlace-v0/modular-sbd",

@@ -33,14 +33,15 @@ import sb3_sbd  # noqa: F401  (registers the environments)
 from sb3_sbd.analysis.evaluation import evaluate_success, plot_success_curves, primitive_training_steps
 from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL
 from sb3_sbd.common.episodes import predictor_policy, run_episode
+from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.progress import ProgressLog
 from sb3_sbd.common.rendering import check_rendering, save_video
 from sb3_sbd.composition import FlatHybridAction, HierarchicalSkillEnv
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.composition.meta_policy import MetaPolicy
 from sb3_sbd.composition.shipped import close_primitive_names, served_agents, shipped_primitives
-from sb3_sbd.experiments.methods import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
-from sb3_sbd.experiments.methods import missing_primitives_message as missing_primitives_message_for
+from sb3_sbd.experiments.registry import TASKS, get_method, hierarchical_kwargs, hyperparams, primitive_available
+from sb3_sbd.experiments.registry import missing_primitives_message as missing_primitives_message_for
 from sb3_sbd.experiments.zoo import unknown_env_message, yml_entry
 
 # The default primitives, T_low and PPO settings of a task are those of its RL Zoo entry (hyperparams/ppo.yml for
@@ -226,6 +227,23 @@ def record_video(model: FrozenMetaPolicy, args: argparse.Namespace, wrapper: fun
     return save_video(path, frames, base.metadata.get("render_fps", 30), slowdown=args.video_slowdown)
 
 
+def missing_extras_message(video: bool) -> str | None:
+    """
+    What this script needs of sb3-sbd's extras and is not installed, said before training rather than after: the
+    success curve's matplotlib and pandas (``plots``), and with ``--video`` imageio (``video``); None when all are.
+    """
+    try:
+        with needs_extra("plots", "examples/compose.py (its success curve)"):
+            import matplotlib  # noqa: F401
+            import pandas  # noqa: F401
+        if video:
+            with needs_extra("video", "examples/compose.py --video"):
+                import imageio  # noqa: F401
+    except ImportError as e:
+        return str(e)
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     message = check_env(args.env)
@@ -234,6 +252,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     primitives = resolve_primitives(args)
     message = missing_primitives_message(args, primitives) or agents_message(args.env, primitives)
+    if message:
+        print(message, file=sys.stderr)
+        return 2
+    message = missing_extras_message(args.video)
     if message:
         print(message, file=sys.stderr)
         return 2

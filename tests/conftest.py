@@ -15,7 +15,24 @@ torch.set_num_threads(1)
 @pytest.fixture
 def without_shipped_ants(monkeypatch) -> None:
     """The shipped set without the Ant primitives, as if they had not been shipped (what the method runner sees)."""
-    from sb3_sbd.experiments import methods
+    from sb3_sbd.experiments import registry
 
-    names = [name for name in methods.shipped_primitives() if not name.startswith("ant/")]
-    monkeypatch.setattr(methods, "shipped_primitives", lambda: names)
+    names = [name for name in registry.shipped_primitives() if not name.startswith("ant/")]
+    monkeypatch.setattr(registry, "shipped_primitives", lambda: names)
+
+
+@pytest.fixture
+def without_modules(monkeypatch):
+    """
+    A function that makes modules unimportable for the test, as if not installed: each name and its submodules
+    (already imported ones too) map to None in ``sys.modules``, where an import raises ``ModuleNotFoundError``.
+    """
+    import sys
+
+    def block(*names: str) -> None:
+        for name in names:
+            for loaded in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
+                monkeypatch.setitem(sys.modules, loaded, None)
+            monkeypatch.setitem(sys.modules, name, None)
+
+    return block

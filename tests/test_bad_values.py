@@ -25,7 +25,7 @@ from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, load_meta_policy
 from sb3_sbd.envs.ant.move import AntMoveEnv
 from sb3_sbd.envs.ant.push import AntPushEnv
 from sb3_sbd.envs.jaco.pick import JacoPickEnv
-from sb3_sbd.experiments.methods import load_meta_run
+from sb3_sbd.experiments.registry import load_meta_run
 from sb3_sbd.experiments.ship import ship
 from sb3_sbd.experiments.zoo import read_run
 from sb3_sbd.sac_sbd.sac_sbd import TrainingDivergedError

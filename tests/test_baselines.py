@@ -26,8 +26,9 @@ from sb3_sbd.composition import shipped
 from sb3_sbd.composition.meta_policy import META_NET_ARCH
 from sb3_sbd.envs import get_meta_obs_indices
 from sb3_sbd.experiments import cli, methods
-from sb3_sbd.experiments.methods import METHODS, TASKS, hyperparams, load_meta_run, main, primitive_paths
+from sb3_sbd.experiments.methods import main
 from sb3_sbd.experiments.recipes import find_recipe
+from sb3_sbd.experiments.registry import METHODS, TASKS, hyperparams, load_meta_run, primitive_paths
 from sb3_sbd.joint_sbd.joint_sbd import JointSBD
 from sb3_sbd.joint_sbd.policies import MARLPolicy, MARLSBDPolicy
 from sb3_sbd.sac_sbd.policies import PAPER_NET_ARCH
@@ -424,7 +425,7 @@ def test_primitives_command_trains_what_a_modular_method_lacks(tmp_path, monkeyp
 
 
 def test_missing_primitive_says_how_to_make_it():
-    from sb3_sbd.experiments.methods import missing_primitives_message
+    from sb3_sbd.experiments.registry import missing_primitives_message
 
     message = missing_primitives_message("modular", "JacoBarMoving-v0", ["jaco/push-left-div0", "mine/fly"])
     train = "rl_zoo3 train --algo sac_sbd --env JacoPush-v0 --hyperparams diversity_coef:0.0"

@@ -22,8 +22,8 @@ from sb3_sbd.analysis.evaluation import success_curve
 from sb3_sbd.composition import FrozenPrimitive
 from sb3_sbd.composition.meta_policy import HybridBox, MetaPolicy
 from sb3_sbd.experiments import zoo
-from sb3_sbd.experiments.methods import primitive_recipe
 from sb3_sbd.experiments.recipes import RECIPES, PrimitiveRecipe
+from sb3_sbd.experiments.registry import primitive_recipe
 from sb3_sbd.sac_sbd import SACSBD
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -75,3 +75,47 @@ def test_public_names_are_the_modules_own():
     for name in ("HierarchicalSkillEnv", "FlatHybridAction", "MetaPolicy", "FrozenPrimitive", "load_primitive"):
         assert getattr(sb3_sbd, name) is getattr(composition, name)
     assert set(sb3_sbd.__all__) <= set(dir(sb3_sbd))
+
+
+EXPERIMENTS = PACKAGE / "experiments"
+#: The modules of the paper's layer that run commands rather than answer questions: the registry imports none.
+COMMANDS = ("sb3_sbd.experiments.methods", "sb3_sbd.experiments.cli", "sb3_sbd.experiments.ray_sweep")
+
+
+def dotted_imports(path: pathlib.Path) -> list[tuple[int, str]]:
+    """(line, name) of every sb3_sbd module or name a file imports: ``from a.b import c`` gives ``a.b`` and ``a.b.c``."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("sb3_sbd"):
+            found += [(node.lineno, node.module)] + [(node.lineno, f"{node.module}.{a.name}") for a in node.names]
+        elif isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names if a.name.startswith("sb3_sbd")]
+    return found
+
+
+def test_the_registry_imports_no_command():
+    imports = [(line, name) for line, name in dotted_imports(EXPERIMENTS / "registry.py") if name.startswith(COMMANDS)]
+    assert imports == [], "the registry (tasks, methods, configs) must not import the method runner or the command line"
+
+
+def test_no_module_imports_the_method_runner():
+    """The library-like modules read the tasks and methods from the registry; the command line runs the runner by name."""
+    imports = [
+        (str(p.relative_to(PACKAGE)), line)
+        for p in MODULES
+        for line, name in dotted_imports(p)
+        if name == "sb3_sbd.experiments.methods" or name.startswith("sb3_sbd.experiments.methods.")
+    ]
+    assert imports == []
+    # the check sees `from sb3_sbd.experiments import methods` too (this file's form)
+    assert "sb3_sbd.experiments.methods" in {name for _, name in dotted_imports(pathlib.Path(__file__))}
+
+
+def test_the_method_runner_still_gives_the_registry_names():
+    """Code written before the split (``from sb3_sbd.experiments.methods import TASKS, hyperparams``) keeps working."""
+    from sb3_sbd.experiments import methods, registry
+
+    names = ["TASKS", "METHODS", "Method", "get_method", "check_task", "hyperparams", "hierarchical_kwargs"]
+    names += ["primitive_paths", "primitive_available", "primitive_recipe", "primitive_command", "load_meta_run"]
+    names += ["missing_primitives", "missing_primitives_message"]
+    assert [name for name in names if getattr(methods, name) is not getattr(registry, name)] == []

@@ -23,7 +23,9 @@ README = (ROOT / "README.md").read_text()
 
 #: The README's commands run elsewhere, and where (the install line is CI's own: .ci/run).
 COVERED = {
-    "pip install torch==2.13.0 && pip install . && python examples/compose.py": "test_compose (its default, slow), .ci/run",
+    'pip install torch==2.13.0 && pip install ".[plots]" && python examples/compose.py': (
+        "test_compose (its default, slow), .ci/run (which installs .[tests], which holds plots)"
+    ),
     'pip install ".[tests]" && MUJOCO_GL=egl pytest': ".ci/run",
     "python examples/compose.py": "test_compose.py::test_default_run_on_jaco (slow)",
     "python examples/compose.py --modular --video": "test_compose.py::test_small_run_on_a_toy_task",

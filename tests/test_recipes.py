@@ -9,9 +9,9 @@ import pytest
 import yaml
 
 from sb3_sbd.composition import read_manifest
-from sb3_sbd.experiments import methods, recipes
-from sb3_sbd.experiments.methods import TASKS, hyperparams, primitive_paths, primitive_recipe
+from sb3_sbd.experiments import methods, recipes, registry
 from sb3_sbd.experiments.recipes import DEMOS_CONFIG, RECIPES, PrimitiveRecipe, find_recipe
+from sb3_sbd.experiments.registry import TASKS, hyperparams, primitive_paths, primitive_recipe
 from sb3_sbd.experiments.zoo import hyperparams_dir
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -31,7 +31,7 @@ def test_a_run_path_in_the_recipe_layout_has_the_recipe_of_its_folder():
     run = "logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1/AntMoveUp-v0.zip"
     recipe, folder = primitive_recipe(run)
     assert (recipe.env_id, recipe.diversity_coef, folder) == ("AntMoveUp-v0", 0.0, pathlib.Path("logs/primitives/ant-up-div0"))
-    assert methods.primitive_command(run) == recipe.command(folder), "a path is trained there, nothing to ship"
+    assert registry.primitive_command(run) == recipe.command(folder), "a path is trained there, nothing to ship"
     assert primitive_recipe("models/mine.zip") is None
 
 
@@ -47,6 +47,8 @@ def test_the_shipped_primitives_were_trained_by_their_recipe(name):
     trained_kwargs = recipe.env_kwargs or config.get("env_kwargs", {})
     assert (entry["env_id"], entry["agent"], entry["env_kwargs"]) == (recipe.env_id, recipe.agent, trained_kwargs)
     assert name.endswith("-div0") is (entry["diversity_coef"] == 0.0)
+    # the rule python -m sb3_sbd ship applies (z only where the name has one, the recipe's diversity)
+    recipes.check_run(name, entry["env_id"], entry["agent"], entry["diversity_coef"], entry["latent_dim"])
     demonstrations = [c[DEMONSTRATIONS] for c in config["callback"] if isinstance(c, dict) and DEMONSTRATIONS in c]
     assert entry["demonstrations"] == (demonstrations[0] if demonstrations else None)
     assert (recipe.config == DEMOS_CONFIG) is bool(demonstrations)
@@ -94,7 +96,7 @@ def test_method_runner_trains_missing_primitives_by_the_table(tmp_path, monkeypa
     monkeypatch.chdir(tmp_path)
     trained: list[list[str]] = []
     monkeypatch.setattr(methods, "zoo_train", trained.append)
-    monkeypatch.setattr(methods, "shipped_primitives", lambda: [])  # as if none were shipped
+    monkeypatch.setattr(registry, "shipped_primitives", lambda: [])  # as if none were shipped
     monkeypatch.setitem(RECIPES, "ant/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
     assert methods.main(["primitives", "modular", "AntPush-v0", "--hyperparams", "gradient_steps:5"]) == 0
     up = trained[0]

@@ -176,7 +176,7 @@ def test_the_jaco_primitives_and_their_diversity_0_twins_are_shipped():
 
 
 def test_the_modular_configs_name_shipped_primitives():
-    from sb3_sbd.experiments.methods import TASKS, hyperparams, primitive_available, primitive_paths
+    from sb3_sbd.experiments.registry import TASKS, hyperparams, primitive_available, primitive_paths
 
     for method in ("modular", "modular-sbd"):
         for task in TASKS:

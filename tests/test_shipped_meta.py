@@ -19,7 +19,7 @@ from sb3_sbd.analysis.evaluation import bernoulli_std
 from sb3_sbd.common.safe_yaml import load_yaml
 from sb3_sbd.composition import shipped
 from sb3_sbd.experiments import cli, shipped_meta, zoo
-from sb3_sbd.experiments.methods import METHODS, TASKS, hierarchical_kwargs, hyperparams, load_meta_run
+from sb3_sbd.experiments.registry import METHODS, TASKS, hierarchical_kwargs, hyperparams, load_meta_run
 from sb3_sbd.experiments.ship_meta import env_steps, ship_meta
 
 TASK, METHOD, SEED = "JacoBarMoving-v0", "modular-sbd", 3

@@ -13,7 +13,7 @@ import yaml
 from sb3_sbd import SACSBD
 from sb3_sbd.common.checkpoints import latest_checkpoint
 from sb3_sbd.envs import ENV_IDS
-from sb3_sbd.experiments.methods import METHODS, TASKS, get_method, hyperparams
+from sb3_sbd.experiments.registry import METHODS, TASKS, get_method, hyperparams
 from sb3_sbd.experiments.zoo import ZOO_ALGOS, check_train_arguments, default_config, read_entry, register_algos, yml_entry
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}

@@ -23,6 +23,7 @@ from stable_baselines3.common.type_aliases import PolicyPredictor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_sbd.common.checks import check_count
+from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.latent_space import latent_state
 from sb3_sbd.composition.frozen import FrozenPrimitive
 from sb3_sbd.composition.resolve import as_primitive
@@ -253,7 +254,10 @@ def success_curve(log_dir: str | pathlib.Path, window: int = 100) -> tuple[np.nd
     :param log_dir: folder holding the run's ``*.monitor.csv`` files
     :param window: number of episodes of the moving average
     :return: cumulative env steps at the end of each episode, and the moving success rate there
+    :raises ImportError: without pandas (the extra ``plots``), which reads the Monitor files
     """
+    with needs_extra("plots", "success_curve"):
+        import pandas  # noqa: F401  (load_results reads the Monitor files with it)
     data = load_results(str(log_dir))
     if "is_success" not in data.columns:
         raise ValueError(
@@ -288,8 +292,10 @@ def plot_success_curves(
     :param title: the figure's title
     :param evaluations: a deterministic evaluation of each method's final policy, drawn as a point at its end
     :return: the matplotlib figure
+    :raises ImportError: without matplotlib or pandas (the extra ``plots``)
     """
-    from matplotlib.figure import Figure
+    with needs_extra("plots", "plot_success_curves"):
+        from matplotlib.figure import Figure
 
     figure = Figure(figsize=(6, 4))
     axes = figure.subplots()

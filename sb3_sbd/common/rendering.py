@@ -16,6 +16,8 @@ import sys
 from collections.abc import Mapping, MutableMapping, Sequence
 from typing import Any
 
+from sb3_sbd.common.extras import needs_extra
+
 #: ``EGL_PLATFORM_DEVICE_EXT``: a display on an EGL device, without a window system (what mujoco.egl opens).
 _EGL_PLATFORM_DEVICE = 0x313F
 
@@ -124,8 +126,10 @@ def save_video(
     :param slowdown: how many times slower than real time
     :param hold_seconds: how long the last frame stays
     :return: what was written, with its rate, for the caller to print
+    :raises ImportError: without imageio (the extra ``video``)
     """
-    import imageio
+    with needs_extra("video", "save_video"):
+        import imageio
 
     if not frames:
         raise ValueError("No frames to write")

@@ -21,7 +21,7 @@ from stable_baselines3.common.monitor import Monitor
 from sb3_sbd.common.latent_space import HybridBox
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy
 from sb3_sbd.composition.shipped import file_sha256, primitive_path, shipped_primitives
-from sb3_sbd.experiments.methods import hierarchical_kwargs, hyperparams, missing_primitives, missing_primitives_message
+from sb3_sbd.experiments.registry import hierarchical_kwargs, hyperparams, missing_primitives, missing_primitives_message
 from sb3_sbd.experiments.shipped_meta import meta_key
 
 

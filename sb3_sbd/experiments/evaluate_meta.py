@@ -20,7 +20,7 @@ from sb3_sbd.analysis.evaluation import SuccessRate, evaluate_success
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy
 from sb3_sbd.experiments.composed_env import make_composed_env
-from sb3_sbd.experiments.methods import TASKS, get_method
+from sb3_sbd.experiments.registry import TASKS, get_method
 from sb3_sbd.experiments.shipped_meta import MODULAR_METHODS, load_shipped_meta_policy
 
 

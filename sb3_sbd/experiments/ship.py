@@ -23,13 +23,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import pandas as pd
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
 from sb3_sbd.analysis.diversity import held_out_diversity
 from sb3_sbd.analysis.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
 from sb3_sbd.common.checks import positive_int
+from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.save_util import read_zip_json, write_manifest_entry
 from sb3_sbd.composition.frozen import FrozenPrimitive
 from sb3_sbd.composition.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256
@@ -65,10 +65,14 @@ def training_seconds(run_dir: pathlib.Path, steps: int) -> float | None:
     """
     Wall-clock seconds the run took to reach ``steps`` env steps (a checkpoint's, not the run's end): the Monitor time
     of the first episode that ends at or after it, or None without a Monitor log.
+
+    :raises ImportError: for a run with a Monitor log, without pandas (the extra ``plots``), which reads it
     """
     monitors = sorted(run_dir.glob("*.monitor.csv"))
     if not monitors:
         return None
+    with needs_extra("plots", "training_seconds (python -m sb3_sbd ship)"):
+        import pandas as pd
     episodes = pd.read_csv(monitors[0], skiprows=1)
     reached = episodes["l"].cumsum() >= steps
     return float(episodes["t"][reached].iloc[0] if reached.any() else episodes["t"].iloc[-1])

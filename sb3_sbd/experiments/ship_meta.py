@@ -22,16 +22,16 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 import sb3_sbd
 from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
+from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.save_util import write_manifest_entry
 from sb3_sbd.composition.shipped import file_sha256
 from sb3_sbd.experiments import shipped_meta
 from sb3_sbd.experiments.composed_env import compose, primitive_checksums
 from sb3_sbd.experiments.evaluate_meta import evaluate_meta_policy
-from sb3_sbd.experiments.methods import check_task, get_method, hierarchical_kwargs, hyperparams, load_meta_run
+from sb3_sbd.experiments.registry import check_task, get_method, hierarchical_kwargs, hyperparams, load_meta_run
 from sb3_sbd.experiments.ship import VERSIONED, effective_env_kwargs
 from sb3_sbd.experiments.shipped_meta import MODULAR_METHODS, meta_key
 from sb3_sbd.experiments.zoo import read_run
@@ -62,9 +62,16 @@ def env_steps(run_dir: pathlib.Path, num_timesteps: int, skill_interval: int) ->
     an interval did not take (from the run's Monitor files, which count env steps). Exact for a run that was not
     resumed; for a resumed one, the episodes of the runs before it are not in its folder (at most
     ``skill_interval - 1`` steps per episode too many, none at ``skill_interval`` 1).
+
+    :raises ImportError: for a run with Monitor files, without pandas (the extra ``plots``), which reads them
     """
+    monitors = sorted(run_dir.glob("*.monitor.csv"))
+    if not monitors:
+        return num_timesteps * skill_interval
+    with needs_extra("plots", "env_steps (python -m sb3_sbd ship_meta)"):
+        import pandas as pd
     short = 0
-    for monitor in sorted(run_dir.glob("*.monitor.csv")):
+    for monitor in monitors:
         lengths = pd.read_csv(monitor, skiprows=1)["l"].to_numpy(dtype=np.int64)
         short += int(np.sum(-lengths % skill_interval))
     return num_timesteps * skill_interval - short

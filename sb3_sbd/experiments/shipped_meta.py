@@ -17,7 +17,7 @@ from typing import Any
 from sb3_sbd.common.save_util import read_json_manifest
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy
 from sb3_sbd.composition.shipped import checked_file
-from sb3_sbd.experiments.methods import METHODS, check_task, get_method
+from sb3_sbd.experiments.registry import METHODS, check_task, get_method
 
 #: Folder of the shipped meta policy files and their manifest.
 META_DIR = pathlib.Path(__file__).parents[1] / "assets" / "meta"

@@ -30,7 +30,7 @@ from sb3_sbd.analysis.evaluation import SeedSummary, SuccessRate, format_table, 
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.safe_yaml import load_yaml
 from sb3_sbd.common.save_util import training_progress
-from sb3_sbd.experiments.methods import METHODS, TASKS, primitive_paths
+from sb3_sbd.experiments.registry import METHODS, TASKS, primitive_paths
 
 #: The paper's Table 1 (success rate, Bernoulli std of the pooled episodes), by the runner's method names.
 PAPER_TABLE_1: dict[str, dict[str, tuple[float, float]]] = {

@@ -31,7 +31,7 @@ from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.episodes import Episode, Predictor, predictor_policy, run_episode
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.experiments.composed_env import compose
-from sb3_sbd.experiments.methods import load_meta_run
+from sb3_sbd.experiments.registry import load_meta_run
 
 
 def episode_facts(model: Predictor, env: gym.Env, seed: int) -> tuple[dict[str, bool], np.ndarray]:

@@ -17,14 +17,11 @@ import sys
 from collections.abc import Sequence
 
 import gymnasium as gym
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 
 import sb3_sbd
 from sb3_sbd.analysis.diversity import Part, Rollouts, probe, probed_parts
 from sb3_sbd.common.checks import positive_int
+from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.experiments.ship import run_facts
 
 #: (part of :func:`probed_parts`, horizontal axis, vertical axis, label, frame) of each row of panels, by the prefix
@@ -70,6 +67,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.twins is not None and len(args.twins) != len(args.names):
         parser.error(f"--twins needs one twin per name: {len(args.names)} names, {len(args.twins)} twins")
+    with needs_extra("plots", "python -m sb3_sbd plot_diversity"):
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
     args.out.mkdir(parents=True, exist_ok=True)
     columns = ["primitive", "part", "final across z (m)", "final across starts (m)", "trajectory across z (m)", "success"]
     print("| " + " | ".join(columns) + " |")

@@ -14,21 +14,21 @@ import pathlib
 import sys
 from collections.abc import Sequence
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 
 from sb3_sbd.common.checks import positive_int
+from sb3_sbd.common.extras import needs_extra
 
 
 def success_curve(run_dirs: Sequence[pathlib.Path], window: int) -> tuple[np.ndarray, np.ndarray]:
     """
     (window ends in env steps, share of successful episodes that ended in each window) of the runs' Monitor files,
     the later runs continuing the step count of the earlier ones.
+
+    :raises ImportError: without pandas (the extra ``plots``)
     """
+    with needs_extra("plots", "python -m sb3_sbd plot_training"):
+        import pandas as pd
     frames, offset = [], 0
     for run_dir in run_dirs:
         monitors = sorted(run_dir.glob("*.monitor.csv"))
@@ -59,6 +59,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     labels = args.labels or args.runs
     if len(labels) != len(args.runs):
         parser.error(f"--labels needs one label per run: {len(args.runs)} runs, {len(labels)} labels")
+    with needs_extra("plots", "python -m sb3_sbd plot_training"):
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for run, label in zip(args.runs, labels, strict=True):
         steps, shares = success_curve([pathlib.Path(part) for part in run.split("+")], args.window)

@@ -24,8 +24,9 @@ import numpy as np
 import sb3_sbd  # noqa: F401  (registers the envs)
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.episodes import predictor_policy, run_episode
+from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.rendering import save_video
-from sb3_sbd.experiments.methods import load_meta_run
+from sb3_sbd.experiments.registry import load_meta_run
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -43,10 +44,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if (args.run_dir is None) == (args.shipped is None):
         parser.error("give a run folder or --shipped TASK METHOD")
+    with needs_extra("video", "python -m sb3_sbd record_success"):  # before the episodes, not after them
+        import imageio
     if args.shipped:
         from rl_zoo3.utils import get_wrapper_class
 
-        from sb3_sbd.experiments.methods import hyperparams
+        from sb3_sbd.experiments.registry import hyperparams
         from sb3_sbd.experiments.shipped_meta import load_shipped_meta_policy
 
         env_id, method = args.shipped
@@ -71,8 +74,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     written = save_video(args.out, frames, frames_env.unwrapped.metadata.get("render_fps", 30), slowdown=args.slowdown)
     print(f"{env_id}: seed {seed} succeeded (replay success: {replayed}); wrote {args.out} ({written})")
     if args.stills:
-        import imageio
-
         picked = [0, len(frames) // 2, len(frames) - 1]
         imageio.imwrite(args.stills, np.concatenate([frames[i] for i in picked], axis=1))
         print(f"wrote {args.stills} (frames {', '.join(map(str, picked))})")

@@ -34,7 +34,7 @@ from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
 from sb3_sbd.common.episodes import run_episode
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.experiments.diagnostics.composed_stages import ant_push_outcome, print_rates
-from sb3_sbd.experiments.methods import hierarchical_kwargs, hyperparams
+from sb3_sbd.experiments.registry import hierarchical_kwargs, hyperparams
 
 #: The tasks it schedules; their primitives are those of the task's entry in hyperparams/ppo.yml (ppo_modular.yml).
 TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
