@@ -230,7 +230,8 @@ def record_video(model: FrozenMetaPolicy, args: argparse.Namespace, wrapper: fun
 def missing_extras_message(video: bool) -> str | None:
     """
     What this script needs of sb3-sbd's extras and is not installed, said before training rather than after: the
-    success curve's matplotlib and pandas (``plots``), and with ``--video`` imageio (``video``); None when all are.
+    success curve's matplotlib and pandas (``plots``), and with ``--video`` imageio-ffmpeg (``video``); None when all
+    are.
     """
     try:
         with needs_extra("plots", "examples/compose.py (its success curve)"):
@@ -238,7 +239,7 @@ def missing_extras_message(video: bool) -> str | None:
             import pandas  # noqa: F401
         if video:
             with needs_extra("video", "examples/compose.py --video"):
-                import imageio  # noqa: F401
+                import imageio_ffmpeg  # noqa: F401  (imageio's mp4 writer)
     except ImportError as e:
         return str(e)
     return None

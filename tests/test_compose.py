@@ -109,6 +109,27 @@ def test_a_wrong_env_id_is_one_line_with_the_close_ids(capsys) -> None:
     )
 
 
+MISSING = 'needs {module}, an optional dependency of sb3-sbd: pip install "sb3-sbd[{extra}]"'
+
+
+def test_a_missing_plots_extra_is_said_before_training(tmp_path, monkeypatch, capsys, without_modules) -> None:
+    monkeypatch.chdir(tmp_path)
+    without_modules("pandas")  # the success curve's Monitor reader
+    assert compose.main([]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "examples/compose.py (its success curve) " + MISSING.format(module="pandas", extra="plots")
+    assert not list(tmp_path.iterdir()), "nothing trained, nothing written"
+
+
+def test_a_missing_video_extra_is_said_before_training(tmp_path, monkeypatch, capsys, without_modules) -> None:
+    monkeypatch.chdir(tmp_path)
+    without_modules("imageio_ffmpeg")  # the mp4 writer
+    assert compose.main(["--video"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "examples/compose.py --video " + MISSING.format(module="imageio_ffmpeg", extra="video")
+    assert not list(tmp_path.iterdir()), "nothing trained, nothing written"
+
+
 def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:
     monkeypatch.chdir(tmp_path)
     assert compose.main(["--env", "AntPush-v0"]) == 2

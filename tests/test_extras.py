@@ -6,6 +6,7 @@ one says which extra installs it, and the extra ``tests`` (what CI installs) hol
 import configparser
 import json
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -18,7 +19,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 SETUP = configparser.ConfigParser()
 SETUP.read(ROOT / "setup.cfg")
 #: The modules each extra of sb3_sbd.common.extras installs, as the library imports them.
-MODULES = {"plots": ("matplotlib", "pandas"), "video": ("imageio",)}
+MODULES = {"plots": ("matplotlib", "pandas"), "video": ("imageio_ffmpeg",)}
 PLOTS = 'pip install "sb3-sbd[plots]"'
 VIDEO = 'pip install "sb3-sbd[video]"'
 
@@ -44,8 +45,9 @@ def test_the_tests_extra_holds_every_other_extra():
 
 def test_the_library_requirements_hold_no_plot_or_video_package():
     required = " ".join(requirements(SETUP["options"]["install_requires"]))
-    for module in (*MODULES["plots"], "imageio"):
-        assert module not in required
+    for package in ("matplotlib", "pandas", "imageio-ffmpeg"):
+        assert package not in required
+    assert "gymnasium[mujoco]" in required, "gymnasium's MujocoEnv imports imageio: the envs need it"
     assert "rl-zoo3>=" in required and "rl-zoo3[" not in required, "rl_zoo3 itself is required, its plots extra is not"
 
 
@@ -62,9 +64,9 @@ def test_needs_extra_names_the_extra_and_keeps_the_cause(without_modules):
 
 
 def test_the_package_imports_without_the_optional_dependencies(tmp_path):
-    """In a fresh interpreter with matplotlib, pandas and imageio unimportable: the package, SACSBD, the composed
-    env, and the modules whose functions need them (their imports are lazy)."""
-    blocked = [name for names in MODULES.values() for name in names] + ["imageio_ffmpeg", "seaborn"]
+    """In a fresh interpreter with matplotlib, pandas and imageio-ffmpeg unimportable: the package, SACSBD, the
+    composed env, and the modules whose functions need them (their imports are lazy)."""
+    blocked = [name for names in MODULES.values() for name in names] + ["seaborn"]
     code = f"""
 import sys
 for name in {blocked!r}:
@@ -109,7 +111,7 @@ def test_the_plot_and_table_functions_name_the_plots_extra(tmp_path, without_mod
         lambda: env_steps(tmp_path, 3, 2),
         lambda: plot_training.success_curve([tmp_path], 4),
     ):
-        with pytest.raises(ImportError, match=r"needs pandas, .*" + PLOTS.replace("[", r"\[").replace("]", r"\]")):
+        with pytest.raises(ImportError, match=r"needs pandas, .*" + re.escape(PLOTS)):
             call()
     without_modules("matplotlib")
     with pytest.raises(ImportError, match=r"^plot_success_curves needs matplotlib"):
@@ -123,12 +125,12 @@ def test_the_video_functions_name_the_video_extra(tmp_path, without_modules):
     from sb3_sbd.common.rendering import save_video
     from sb3_sbd.experiments.diagnostics import record_success
 
-    without_modules("imageio")
+    without_modules("imageio_ffmpeg")
     frame = np.zeros((4, 4, 3), dtype=np.uint8)
-    with pytest.raises(ImportError, match=r"^save_video needs imageio, .*" + VIDEO.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(ImportError, match=r"^save_video needs imageio_ffmpeg, .*" + re.escape(VIDEO)):
         save_video(tmp_path / "a.mp4", [frame], step_hz=100)
     # before the episodes it films, not after them
     argv = ["--shipped", "JacoBarMoving-v0", "modular-sbd", "--out", str(tmp_path / "b.mp4")]
-    with pytest.raises(ImportError, match=r"^python -m sb3_sbd record_success needs imageio"):
+    with pytest.raises(ImportError, match=r"^python -m sb3_sbd record_success needs imageio_ffmpeg"):
         record_success.main(argv)
     assert not list(tmp_path.iterdir())

@@ -1,6 +1,7 @@
 """
 The optional dependencies of sb3-sbd and the extra that installs each: figures and Monitor-log tables
-(``plots``: matplotlib, pandas), videos (``video``: imageio, imageio-ffmpeg). The library imports them only inside
+(``plots``: matplotlib, pandas), mp4 videos (``video``: imageio-ffmpeg, the ffmpeg writer of imageio, which the
+MuJoCo envs need anyway). The library imports them only inside
 the functions that need them, through :func:`needs_extra`, so that ``import sb3_sbd`` and everything else work
 without them, and a function that needs one says which extra to install.
 """
@@ -11,7 +12,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 #: The extras of setup.cfg that the library's lazy imports name, by what they are for.
-EXTRAS = {"plots": "figures and Monitor-log tables (matplotlib, pandas)", "video": "videos and stills (imageio)"}
+EXTRAS = {"plots": "figures and Monitor-log tables (matplotlib, pandas)", "video": "mp4 videos (imageio-ffmpeg)"}
 
 
 def install_hint(extra: str) -> str:

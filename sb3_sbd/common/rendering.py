@@ -126,10 +126,12 @@ def save_video(
     :param slowdown: how many times slower than real time
     :param hold_seconds: how long the last frame stays
     :return: what was written, with its rate, for the caller to print
-    :raises ImportError: without imageio (the extra ``video``)
+    :raises ImportError: without imageio-ffmpeg (the extra ``video``)
     """
+    import imageio
+
     with needs_extra("video", "save_video"):
-        import imageio
+        import imageio_ffmpeg  # noqa: F401  (imageio's mp4 writer)
 
     if not frames:
         raise ValueError("No frames to write")

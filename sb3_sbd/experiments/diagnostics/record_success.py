@@ -45,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if (args.run_dir is None) == (args.shipped is None):
         parser.error("give a run folder or --shipped TASK METHOD")
     with needs_extra("video", "python -m sb3_sbd record_success"):  # before the episodes, not after them
-        import imageio
+        import imageio_ffmpeg  # noqa: F401  (imageio's mp4 writer)
     if args.shipped:
         from rl_zoo3.utils import get_wrapper_class
 
@@ -74,6 +74,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     written = save_video(args.out, frames, frames_env.unwrapped.metadata.get("render_fps", 30), slowdown=args.slowdown)
     print(f"{env_id}: seed {seed} succeeded (replay success: {replayed}); wrote {args.out} ({written})")
     if args.stills:
+        import imageio
+
         picked = [0, len(frames) // 2, len(frames) - 1]
         imageio.imwrite(args.stills, np.concatenate([frames[i] for i in picked], axis=1))
         print(f"wrote {args.stills} (frames {', '.join(map(str, picked))})")
