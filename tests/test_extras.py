@@ -79,11 +79,12 @@ import sb3_sbd.experiments.diagnostics.plot_training, sb3_sbd.experiments.diagno
 import sb3_sbd.experiments.diagnostics.record_success
 env = sb3_sbd.make_composed_env("JacoBarMoving-v0", "modular-sbd")
 env.reset(seed=0)
-print(SACSBD.__name__, type(env).__name__)
+print(SACSBD.__name__, env)
 """
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert result.stdout.split() == ["SACSBD", "HierarchicalSkillEnv"]
+    assert result.stdout.startswith("SACSBD <FlatHybridAction<HierarchicalSkillEnv<Monitor<"), result.stdout
+    assert "JacoBarMovingEnv" in result.stdout
 
 
 def write_monitor(folder: pathlib.Path) -> None:
