@@ -1,9 +1,8 @@
 """
-The optional dependencies of sb3-sbd and the extra that installs each: figures and Monitor-log tables
-(``plots``: matplotlib, pandas), mp4 videos (``video``: imageio-ffmpeg, the ffmpeg writer of imageio, which the
-MuJoCo envs need anyway). The library imports them only inside
-the functions that need them, through :func:`needs_extra`, so that ``import sb3_sbd`` and everything else work
-without them, and a function that needs one says which extra to install.
+The optional dependencies of sb3-sbd and the extra that installs each: figures and Monitor-log tables (``plots``:
+matplotlib, pandas), mp4 videos (``video``: imageio-ffmpeg, the ffmpeg writer of imageio, which the MuJoCo envs need
+anyway). The library imports them only inside the functions that need them, through :func:`needs_extra`, so that
+``import sb3_sbd`` and everything else work without them, and a function that needs one says which extra to install.
 """
 
 from __future__ import annotations
