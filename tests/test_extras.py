@@ -49,6 +49,7 @@ def test_the_library_requirements_hold_no_plot_or_video_package():
         assert package not in required
     assert "gymnasium[mujoco]" in required, "gymnasium's MujocoEnv imports imageio: the envs need it"
     assert "rl-zoo3>=" in required and "rl-zoo3[" not in required, "rl_zoo3 itself is required, its plots extra is not"
+    assert "requests" in required, "the rl_zoo3 command (rl_zoo3.load_from_hub) imports it and rl-zoo3 does not require it"
 
 
 def test_needs_extra_names_the_extra_and_keeps_the_cause(without_modules):
