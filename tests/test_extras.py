@@ -46,9 +46,9 @@ def test_the_tests_extra_holds_every_other_extra():
 def test_the_library_requirements_hold_no_plot_or_video_package():
     required = " ".join(requirements(SETUP["options"]["install_requires"]))
     for package in ("matplotlib", "pandas", "imageio-ffmpeg"):
-        assert package not in required
+        assert package not in required, "sb3-sbd's own figures and videos are the extras plots and video"
     assert "gymnasium[mujoco]" in required, "gymnasium's MujocoEnv imports imageio: the envs need it"
-    assert "rl-zoo3>=" in required and "rl-zoo3[" not in required, "rl_zoo3 itself is required, its plots extra is not"
+    assert "rl-zoo3[plots]>=" in required, "the rl_zoo3 command (rl_zoo3.cli) imports rl_zoo3.plots, hence seaborn"
     assert "requests" in required, "the rl_zoo3 command (rl_zoo3.load_from_hub) imports it and rl-zoo3 does not require it"
 
 
