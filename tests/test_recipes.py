@@ -47,7 +47,9 @@ def test_the_shipped_primitives_were_trained_by_their_recipe(name):
     # RL Zoo trains with --env-kwargs where given, else with the yml entry's env_kwargs
     trained_kwargs = recipe.env_kwargs or config.get("env_kwargs", {})
     assert (entry["env_id"], entry["agent"], entry["env_kwargs"]) == (recipe.env_id, recipe.agent, trained_kwargs)
-    assert name.endswith("-div0") is (entry["diversity_coef"] == 0.0)
+    assert name.endswith(recipes.SUFFIXES) is (entry["diversity_coef"] == 0.0)
+    if name.startswith(("ant0/", "ant1/")):  # the Ant Push sets: each ant's run has its recipe's seed
+        assert entry["seed"] == recipe.seed
     # the rule python -m sb3_sbd ship applies (z only where the name has one, the recipe's diversity)
     recipes.check_run(name, entry["env_id"], entry["agent"], entry["diversity_coef"], entry["latent_dim"])
     demonstrations = [c[DEMONSTRATIONS] for c in config["callback"] if isinstance(c, dict) and DEMONSTRATIONS in c]
