@@ -88,17 +88,17 @@ AntPush-v0:
     - sb3_sbd.composition.advantages.EpisodeAdvantageNormalization
   env_wrapper:
     - sb3_sbd.composition.HierarchicalSkillEnv:
-        primitives:
+        primitives:  # the reference's Modular primitives: no z input (--diayn False), a set per ant, 500k steps
           ant0:
-            - ant/up-div0
-            - ant/down-div0
-            - ant/left-div0
-            - ant/right-div0
+            - ant0/up-zfree
+            - ant0/down-zfree
+            - ant0/left-zfree
+            - ant0/right-zfree
           ant1:
-            - ant/up-div0
-            - ant/down-div0
-            - ant/left-div0
-            - ant/right-div0
+            - ant1/up-zfree
+            - ant1/down-zfree
+            - ant1/left-zfree
+            - ant1/right-zfree
         skill_interval: 5
         timeout_as_terminal: true  # the time limit is terminal at the meta level, as in the reference
         behavior: false

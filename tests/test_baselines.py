@@ -406,11 +406,11 @@ def test_missing_primitives_say_which_command_makes_them(tmp_path, monkeypatch, 
     monkeypatch.chdir(tmp_path)
     assert main(["train", "modular", "AntPush-v0"]) == 2
     err = capsys.readouterr().err
-    assert "needs primitives that do not exist: ant/up-div0, ant/down-div0, ant/left-div0, ant/right-div0" in err
+    assert "needs primitives that do not exist: ant0/up-zfree, ant0/down-zfree, ant0/left-zfree, ant0/right-zfree" in err
     assert "python -m sb3_sbd methods primitives modular AntPush-v0" in err
-    expected = "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 --hyperparams diversity_coef:0.0"
-    ship = "python -m sb3_sbd ship logs/primitives/ant-up-div0/sac_sbd/AntMoveUp-v0_1 --name ant/up-div0"
-    assert f"{expected} -f logs/primitives/ant-up-div0 --seed 0, then {ship}" in err
+    expected = "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 --hyperparams latent_dim:0 diversity_coef:0.0"
+    ship = "python -m sb3_sbd ship logs/primitives/ant1-up-zfree/sac_sbd/AntMoveUp-v0_1 --name ant1/up-zfree"
+    assert f"{expected} -f logs/primitives/ant1-up-zfree --seed 1, then {ship}" in err
     assert not (tmp_path / "logs").exists(), "nothing was trained"
 
 
