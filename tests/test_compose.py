@@ -137,7 +137,7 @@ def test_default_without_primitives_says_how_to_make_them(tmp_path, monkeypatch,
     assert "needs primitives that do not exist" in err
     assert "rl_zoo3 train --algo sac_sbd --env AntMoveUp-v0 -f logs/primitives/ant0-up --seed 0, then" in err
     assert compose.main(["--env", "AntPush-v0", "--modular"]) == 2
-    assert "--hyperparams diversity_coef:0.0" in capsys.readouterr().err
+    assert "--hyperparams latent_dim:0 diversity_coef:0.0" in capsys.readouterr().err
 
 
 def test_missing_primitives_are_made_by_the_recipe_table(tmp_path, monkeypatch, capsys, without_shipped_ants) -> None:

@@ -24,7 +24,8 @@ def test_every_primitive_the_modular_configs_name_has_a_recipe():
             for name in primitive_paths(hyperparams(method, task)):
                 recipe = find_recipe(name)
                 assert recipe is not None, name
-                assert recipe.diversity_coef == (0.0 if name.endswith("-div0") else None), name
+                assert recipe.diversity_coef == (0.0 if name.endswith(recipes.SUFFIXES) else None), name
+                assert (recipe.latent_dim == 0) is name.endswith(recipes.ZFREE), name
                 assert primitive_recipe(name) == (recipe, pathlib.Path("logs", "primitives", name.replace("/", "-")))
 
 
@@ -115,13 +116,14 @@ def test_method_runner_trains_missing_primitives_by_the_table(tmp_path, monkeypa
     trained: list[list[str]] = []
     monkeypatch.setattr(methods, "zoo_train", trained.append)
     monkeypatch.setattr(registry, "shipped_primitives", lambda: [])  # as if none were shipped
-    monkeypatch.setitem(RECIPES, "ant/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
+    monkeypatch.setitem(RECIPES, "ant0/up", PrimitiveRecipe("AntMove-v0", "ant", env_kwargs={"direction": "up"}))
     assert methods.main(["primitives", "modular", "AntPush-v0", "--hyperparams", "gradient_steps:5"]) == 0
     up = trained[0]
     assert up[:4] == ["--algo", "sac_sbd", "--env", "AntMove-v0"] and up[4:6] == ["--env-kwargs", "direction:'up'"]
-    assert up[6:9] == ["--hyperparams", "diversity_coef:0.0", "gradient_steps:5"]
-    assert up[-4:] == ["-f", "logs/primitives/ant-up-div0", "--seed", "0"]
-    assert [argv[3] for argv in trained[1:]] == ["AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0"]
+    assert up[6:10] == ["--hyperparams", "latent_dim:0", "diversity_coef:0.0", "gradient_steps:5"]
+    assert up[-4:] == ["-f", "logs/primitives/ant0-up-zfree", "--seed", "0"]
+    assert [argv[3] for argv in trained[1:4]] == ["AntMoveDown-v0", "AntMoveLeft-v0", "AntMoveRight-v0"]
+    assert [argv[-1] for argv in trained[4:]] == ["1"] * 4, "the second ant's set: its own seed"
 
 
 def test_recipe_script_trains_through_the_recipe_command(tmp_path):
