@@ -13,7 +13,10 @@ def rates(out: str) -> list[float]:
     return [float(x) for x in out.strip().splitlines()[-1].strip("| ").split(" | ")]
 
 
-@pytest.mark.parametrize(("modular", "names"), [(False, "ant0/right, ant1/right"), (True, "ant0/right-zfree, ant1/right-zfree")])
+BOTH_RIGHT = [(False, "ant0/right, ant1/right"), (True, "ant0/right-zfree, ant1/right-zfree")]
+
+
+@pytest.mark.parametrize(("modular", "names"), BOTH_RIGHT)
 def test_ant_push_runs_both_ants_right(capsys, modular, names):
     argv = ["scheduled_compose", "--env", "AntPush-v0", "--episodes", "2", *(["--modular"] if modular else [])]
     assert cli.main(argv) == 0
