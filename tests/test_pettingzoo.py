@@ -137,7 +137,7 @@ def test_composed_ant_agents_see_their_features_of_the_meta_observation():
     _, _, _, _, infos = env.step({"ant0": 3, "ant1": 0})
     assert infos["ant0"]["env_steps"] == 5 and "z" not in infos["ant0"], "T_low 5; Modular chooses no z"
     names = (infos["ant0"]["skill_name"], infos["ant1"]["skill_name"])
-    assert names == ("right-div0", "up-div0"), "the Modular baseline's diversity-0 twins"
+    assert names == ("right-zfree", "up-zfree"), "the Modular baseline's primitives without z"
 
 
 def test_task_view_refuses_an_env_without_an_agent_layout():
