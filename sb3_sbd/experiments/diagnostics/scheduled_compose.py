@@ -34,6 +34,7 @@ from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
 from sb3_sbd.common.episodes import run_episode
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.experiments.diagnostics.composed_stages import ant_push_outcome, print_rates
+from sb3_sbd.experiments.recipes import SUFFIXES
 from sb3_sbd.experiments.registry import hierarchical_kwargs, hyperparams
 
 #: The tasks it schedules; their primitives are those of the task's entry in hyperparams/ppo.yml (ppo_modular.yml).
@@ -124,9 +125,9 @@ def push_right(args: argparse.Namespace, primitives: dict[str, list[str]], env: 
 
 def right_skill(names: Sequence[str]) -> str:
     """The primitive of an ant's skill list that walks right (+x): ``ant0/right``, ``ant/right-div0``, ..."""
+    right = ("right", *(f"right{suffix}" for suffix in SUFFIXES))
     for name in names:
-        direction = str(name).rsplit("/", 1)[-1]
-        if direction == "right" or direction.removesuffix("-div0").removesuffix("-zfree") == "right":
+        if str(name).rsplit("/", 1)[-1] in right:
             return str(name)
     raise ValueError(f"No right primitive among {list(names)}")
 
