@@ -135,3 +135,24 @@ def test_left_arm_starts_mirror_the_right_arm_starts():
 
 def test_potential_terms_telescope():
     assert_potentials_telescope("JacoPlaceTowardsArm-v0", seed=1)
+
+
+def test_shipped_start_files_by_name():
+    assert place_starts.start_state_path(None) == place_starts.DEFAULT_PATH
+    assert place_starts.start_state_path("place_starts_jaco2.npz") == place_starts.SHIPPED_DIR / "place_starts_jaco2.npz"
+    scripted, from_pick = (gym.make("JacoPlaceCenter-v0", start_states=name) for name in (None, "place_starts_jaco2.npz"))
+    assert not np.array_equal(scripted.reset(seed=0)[0], from_pick.reset(seed=0)[0])
+    with pytest.raises(FileNotFoundError, match="place_starts_jaco2.npz"):
+        gym.make("JacoPlaceCenter-v0", start_states="place_starts_nothing.npz")
+
+
+def test_start_states_from_a_pick_primitive(tmp_path):
+    qpos, model, successes = place_starts.collect_start_states(2, seed=3, every=2, primitive="jaco2/pick-right")
+    assert 1 <= successes <= 2 and len(qpos) > 0
+    assert np.all(qpos[:, model.joint("block").qposadr[0] + 2] > place_starts.HELD_HEIGHT)
+    out = tmp_path / "starts.npz"
+    place_starts.main(["--primitive", "jaco2/pick-right", "--episodes", "1", "--seed", "3", "--out", str(out)])
+    env = gym.make("JacoPlaceCenter-v0", start_states=str(out))
+    assert env.reset(seed=0)[0].shape == (44,)
+    with pytest.raises(ValueError, match="observations of size"):
+        place_starts.collect_start_states(1, seed=0, every=1, primitive="ant0/up")

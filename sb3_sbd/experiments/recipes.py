@@ -95,6 +95,8 @@ class PrimitiveRecipe:
 
 
 ANT_DIRECTIONS = ("up", "down", "left", "right")
+#: the place starts of the jaco2 set: held states of jaco2/pick-right's successful episodes (sb3_sbd.envs.jaco.place_starts)
+JACO2_STARTS = "place_starts_jaco2.npz"
 
 #: The primitives of hyperparams/ppo.yml and ppo_modular.yml, by name (without ``-div0`` or ``-zfree``).
 RECIPES = {
@@ -102,6 +104,12 @@ RECIPES = {
     "jaco/place-center": PrimitiveRecipe("JacoPlaceCenter-v0", "right"),
     "jaco/place-towards-arm": PrimitiveRecipe("JacoPlaceTowardsArm-v0", "right"),
     "jaco/push-left": PrimitiveRecipe("JacoPush-v0", "left"),  # arm="left" is the env's default
+    # The Jaco set trained with the reference's semantics (the time limit terminal, near-zero output layers), the
+    # place primitives starting from the states of the shipped SBD pick jaco2/pick-right's successful episodes
+    "jaco2/pick-right": PrimitiveRecipe("JacoPick-v0", "right"),
+    "jaco2/place-center": PrimitiveRecipe("JacoPlaceCenter-v0", "right", env_kwargs={"start_states": JACO2_STARTS}),
+    "jaco2/place-towards-arm": PrimitiveRecipe("JacoPlaceTowardsArm-v0", "right", env_kwargs={"start_states": JACO2_STARTS}),
+    "jaco2/push-left": PrimitiveRecipe("JacoPush-v0", "left"),
     **{f"ant/{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0", "ant") for d in ANT_DIRECTIONS},
     # Ant Push's primitives: a set per ant, each its own run (the reference's ant-1 and ant-2 runs)
     **{f"ant{i}/{d}": PrimitiveRecipe(f"AntMove{d.capitalize()}-v0", "ant", seed=i) for i in (0, 1) for d in ANT_DIRECTIONS},
@@ -177,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             kwargs = f" {recipe.env_kwargs}" if recipe.env_kwargs else ""
             seed = f", seed {recipe.seed}" if recipe.seed else ""
             print(
-                f"{name + '[-div0|-zfree]':36s} {recipe.env_id}{kwargs}, agent {recipe.agent}{seed}, "
+                f"{name + '[-div0|-zfree]':38s} {recipe.env_id}{kwargs}, agent {recipe.agent}{seed}, "
                 f"hyperparams/{recipe.config}"
             )
         return 0

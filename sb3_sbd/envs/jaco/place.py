@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import utils
 
 from sb3_sbd.envs.jaco import scene
-from sb3_sbd.envs.jaco.place_starts import DEFAULT_PATH, HELD_HEIGHT, load_start_states, to_left_arm
+from sb3_sbd.envs.jaco.place_starts import HELD_HEIGHT, load_start_states, start_state_path, to_left_arm
 from sb3_sbd.envs.jaco.task import JacoTaskEnv, Observed, check_arm, grip_position
 
 IN_HAND = 0.08  # the block counts as held while within this distance of the grip centre
@@ -55,7 +55,8 @@ class JacoPlaceEnv(JacoTaskEnv, utils.EzPickle):
     ``info`` also holds ``stage`` (``"move"`` or ``"place"``), ``goal_distance`` (xy) and ``arm_contact``.
 
     :param arm: the driven arm, ``"right"`` or ``"left"``
-    :param start_states: an ``.npz`` file of right-arm held states (default: the shipped one)
+    :param start_states: an ``.npz`` file of right-arm held states, or the name of a shipped one
+        (``"place_starts_jaco2.npz"``; default: ``place_starts.npz``, scripted picks)
     :param kwargs: ``frame_skip`` and the rendering arguments of :class:`~sb3_sbd.envs.jaco.task.JacoTaskEnv`
     """
 
@@ -79,7 +80,7 @@ class JacoPlaceEnv(JacoTaskEnv, utils.EzPickle):
             object_yaw=0.0,
             **kwargs,
         )
-        states = load_start_states(DEFAULT_PATH if start_states is None else start_states, self.model)
+        states = load_start_states(start_state_path(start_states), self.model)
         self._start_states = to_left_arm(states, self.model) if arm == "left" else states
         self._grip = grip_position(self, arm)
         self._block = self.data.xpos[self.model.body("block").id]

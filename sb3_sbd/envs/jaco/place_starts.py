@@ -2,18 +2,23 @@
 The start states of the place tasks: block held in the hand, taken from successful pick episodes.
 
 The reference trains its place primitives from the second half of the states of successful pick episodes
-whose block is above 0.94 m (``init_qpos_dir``, ``save_qpos``). The package ships such a file for the right
-arm, made from scripted picks (:class:`~sb3_sbd.envs.jaco.scripted.ScriptedPick`); regenerate it with::
+whose block is above 0.94 m (``init_qpos_dir``, ``save_qpos``), episodes of its own trained SBD pick. The package
+ships two such files for the right arm: ``place_starts.npz``, from scripted picks
+(:class:`~sb3_sbd.envs.jaco.scripted.ScriptedPick`), the default, and ``place_starts_jaco2.npz``, from the shipped
+SBD pick ``jaco2/pick-right`` (each episode with its own z ~ N(0, I)), as the reference. Regenerate them with::
 
     python -m sb3_sbd.envs.jaco.place_starts --episodes 50 --seed 0 --every 4
+    python -m sb3_sbd.envs.jaco.place_starts --primitive jaco2/pick-right --out place_starts_jaco2.npz
 
 A file holds ``qpos`` (N, nq) of the JacoPick scene (right arm) and ``model``, the signature of the scene's
-joint layout. Left-arm starts are the same states moved to the left arm (:func:`to_left_arm`).
+joint layout. Left-arm starts are the same states moved to the left arm (:func:`to_left_arm`). The place envs'
+``start_states`` takes a path or the name of a shipped file (:func:`start_state_path`).
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +31,9 @@ from sb3_sbd.envs.jaco import scene
 from sb3_sbd.envs.jaco.pick import JacoPickEnv
 from sb3_sbd.envs.jaco.scripted import ScriptedPick
 
-DEFAULT_PATH = Path(__file__).parents[2] / "assets" / "jaco" / "place_starts.npz"
+#: the folder of the shipped start-state files
+SHIPPED_DIR = Path(__file__).parents[2] / "assets" / "jaco"
+DEFAULT_PATH = SHIPPED_DIR / "place_starts.npz"
 #: a start state's block must be above this height (the reference's ``dest z + 0.08``)
 HELD_HEIGHT = scene.OBJECT_Z + 0.08
 
@@ -35,6 +42,24 @@ def model_signature(model: mujoco.MjModel) -> str:
     """A short identifier of a model's state layout: sizes and joint names."""
     joints = ",".join(model.joint(i).name for i in range(model.njnt))
     return f"nq={model.nq};nv={model.nv};joints={joints}"
+
+
+def start_state_path(start_states: str | Path | None) -> Path:
+    """
+    The file of a place env's ``start_states``: None for the default file, a path, or the file name of a shipped file
+    (``"place_starts_jaco2.npz"``), so that an RL Zoo ``--env-kwargs`` entry works wherever the package is installed.
+
+    :raises FileNotFoundError: when neither the path nor a shipped file of that name exists
+    """
+    if start_states is None:
+        return DEFAULT_PATH
+    path = Path(start_states)
+    if path.exists():
+        return path
+    if path.name == str(start_states) and (SHIPPED_DIR / path.name).exists():
+        return SHIPPED_DIR / path.name
+    shipped = ", ".join(sorted(f.name for f in SHIPPED_DIR.glob("*.npz")))
+    raise FileNotFoundError(f"No start-state file {start_states!r}: neither a path nor a shipped file ({shipped})")
 
 
 def load_start_states(path: str | Path, model: mujoco.MjModel) -> np.ndarray:
@@ -69,21 +94,27 @@ def to_left_arm(qpos: np.ndarray, model: mujoco.MjModel) -> np.ndarray:
     return moved
 
 
-def collect_start_states(episodes: int, seed: int, every: int) -> tuple[np.ndarray, mujoco.MjModel, int]:
+def collect_start_states(
+    episodes: int, seed: int, every: int, primitive: str | Path | None = None
+) -> tuple[np.ndarray, mujoco.MjModel, int]:
     """
-    Run the scripted pick (right arm) for ``episodes`` seeds; from each successful episode keep every
-    ``every``-th state of its second half whose block is above :data:`HELD_HEIGHT`.
+    Run a right-arm pick for ``episodes`` seeds; from each successful episode keep every ``every``-th state of its
+    second half whose block is above :data:`HELD_HEIGHT`.
 
+    :param primitive: the pick that acts (a shipped primitive's name or a file,
+        :func:`~sb3_sbd.composition.resolve.as_primitive`), deterministically with each episode's z drawn from N(0, I)
+        (NumPy generator of ``seed``); None: the scripted pick
     :return: the states, the scene's model, the number of successful episodes
+    :raises ValueError: when the primitive's observation or action size is not the pick's, or no episode succeeds
     """
     env = gym.make("JacoPick-v0", arm="right")
     core: JacoPickEnv = env.unwrapped  # type: ignore[assignment]
-    policy = ScriptedPick(env)
+    act = _scripted(env) if primitive is None else _primitive_actor(primitive, env, np.random.default_rng(seed))
     block = core.model.joint("block").qposadr[0] + 2
     kept, successes = [], 0
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed + episode)
-        policy.reset()
+        policy = act()
         states, done, info = [], False, dict[str, Any]()
         while not done:
             obs, _, terminated, truncated, info = env.step(policy(obs))
@@ -93,20 +124,60 @@ def collect_start_states(episodes: int, seed: int, every: int) -> tuple[np.ndarr
             successes += 1
             half = np.array(states[len(states) // 2 :])
             kept.append(half[half[:, block] > HELD_HEIGHT][::every])
+    if not kept:
+        raise ValueError(f"None of the {episodes} pick episodes succeeded: no start states to keep")
     return np.concatenate(kept), core.model, successes
 
 
-def main() -> None:
+Actor = Callable[[np.ndarray], np.ndarray]
+
+
+def _scripted(env: gym.Env) -> Callable[[], Actor]:
+    """A new episode's actor: the scripted pick, reset."""
+    policy = ScriptedPick(env)
+
+    def episode() -> Actor:
+        policy.reset()
+        return policy
+
+    return episode
+
+
+def _primitive_actor(primitive: str | Path, env: gym.Env, rng: np.random.Generator) -> Callable[[], Actor]:
+    """A new episode's actor: the primitive with a new z."""
+    from sb3_sbd.composition.resolve import as_primitive  # composition imports the envs: import it when used
+
+    pick = as_primitive(primitive)
+    obs_dim, action_dim = env.observation_space.shape[0], env.action_space.shape[0]  # type: ignore[index]
+    if (pick.obs_dim, pick.action_dim) != (obs_dim, action_dim):
+        raise ValueError(
+            f"Primitive {primitive} takes observations of size {pick.obs_dim} and acts with {pick.action_dim} values; "
+            f"the right-arm JacoPick-v0 has {obs_dim} and {action_dim}"
+        )
+
+    def episode() -> Actor:
+        z = rng.standard_normal(pick.latent_dim)
+        return lambda obs: pick.act(obs, z) if pick.latent_dim else pick.act(obs)
+
+    return episode
+
+
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default=str(DEFAULT_PATH), help="output .npz file (default: the shipped file)")
+    parser.add_argument(
+        "--out", default=DEFAULT_PATH.name, help="output .npz file; a bare file name goes to the package's assets/jaco"
+    )
     parser.add_argument("--episodes", type=positive_int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--every", type=positive_int, default=4, help="keep every n-th state (the file stays small)")
-    args = parser.parse_args()
-    qpos, model, successes = collect_start_states(args.episodes, args.seed, args.every)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(args.out, qpos=qpos, model=model_signature(model))
-    print(f"Wrote {len(qpos)} held states from {successes}/{args.episodes} successful scripted picks to {args.out}")
+    parser.add_argument("--primitive", help="the pick primitive that acts, a shipped name or a file (default: scripted)")
+    args = parser.parse_args(argv)
+    qpos, model, successes = collect_start_states(args.episodes, args.seed, args.every, args.primitive)
+    out = Path(args.out) if Path(args.out).parent != Path() else SHIPPED_DIR / args.out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out, qpos=qpos, model=model_signature(model))
+    picker = args.primitive or "scripted"
+    print(f"Wrote {len(qpos)} held states from {successes}/{args.episodes} successful picks ({picker}) to {out}")
 
 
 if __name__ == "__main__":
