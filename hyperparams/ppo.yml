@@ -1,13 +1,13 @@
 # RL Zoo hyperparameters of the meta policy of Modular-SBD (Lee, Yang, Lim, ICLR 2020): stock PPO with
 # sb3_sbd's MetaPolicy (3 x 64 ReLU, categorical skill x Gaussian z per agent) on the hierarchical env of
 # frozen primitives. Paper: lr 3e-4, clip 0.2, GAE 0.95, gamma 0.99, value coef 0.5; T_low 1 (Jaco), 5 (Ant).
-# The Modular baseline (skills only, diversity-0 primitives) is in ppo_modular.yml.
+# The Modular baseline (skills only, primitives without z) is in ppo_modular.yml.
 #
 #   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo.yml
 #
 # n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
 # and the success curves of sb3_sbd.analysis.evaluation count env steps. Every task uses the primitives shipped with the
-# package (names such as jaco/pick-right or ant/up, see sb3_sbd.shipped_primitives()); a path to a primitive's
+# package (names such as jaco2/pick-right or ant0/up, see sb3_sbd.shipped_primitives()); a path to a primitive's
 # model zip works in their place.
 
 default: &defaults
@@ -44,10 +44,10 @@ JacoPickPushPlace-v0:
     - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
           right:
-            - jaco/pick-right
-            - jaco/place-center
+            - jaco2/pick-right
+            - jaco2/place-center
           left:
-            - jaco/push-left
+            - jaco2/push-left
         skill_interval: 1
     - sb3_sbd.composition.FlatHybridAction
 
@@ -58,11 +58,11 @@ JacoBarMoving-v0:
     - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
           right:
-            - jaco/pick-right
-            - jaco/place-towards-arm
+            - jaco2/pick-right
+            - jaco2/place-towards-arm
           left:
-            - jaco/pick-right
-            - jaco/place-towards-arm
+            - jaco2/pick-right
+            - jaco2/place-towards-arm
         skill_interval: 1
         allow_other_agents: true  # the right-arm primitives act for the left arm too
     - sb3_sbd.composition.FlatHybridAction

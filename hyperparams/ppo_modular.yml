@@ -1,12 +1,13 @@
 # RL Zoo hyperparameters of the Modular baseline's meta policy: stock PPO with sb3_sbd's MetaPolicy picks one
-# skill per agent (MultiDiscrete actions, z = 0) every T_low env steps; the primitives were trained with
-# diversity_coef 0. The Modular-SBD entries (skill and behavior embedding per agent) are in ppo.yml.
+# skill per agent (MultiDiscrete actions) every T_low env steps; the primitives were trained without z (latent_dim 0,
+# diversity 0: the reference's Modular primitives). The Modular-SBD entries (skill and behavior embedding per agent)
+# are in ppo.yml.
 #
 #   rl_zoo3 train --algo ppo --env JacoPickPushPlace-v0 -conf hyperparams/ppo_modular.yml
 #
 # n_timesteps counts PPO (meta) steps; Monitor sits under the hierarchical env, so monitor.csv episode lengths
-# and the success curves of sb3_sbd.analysis.evaluation count env steps. Every task uses shipped primitives, the diversity-0
-# twins (names such as jaco/pick-right-div0 or ant/up-div0, see sb3_sbd.shipped_primitives()); a path to a
+# and the success curves of sb3_sbd.analysis.evaluation count env steps. Every task uses shipped primitives without z
+# (names such as jaco2/pick-right-zfree or ant0/up-zfree, see sb3_sbd.shipped_primitives()); a path to a
 # primitive's model zip works in their place.
 
 default: &defaults
@@ -43,10 +44,10 @@ JacoPickPushPlace-v0:
     - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
           right:
-            - jaco/pick-right-div0
-            - jaco/place-center-div0
+            - jaco2/pick-right-zfree
+            - jaco2/place-center-zfree
           left:
-            - jaco/push-left-div0
+            - jaco2/push-left-zfree
         skill_interval: 1
         behavior: false
 
@@ -57,11 +58,11 @@ JacoBarMoving-v0:
     - sb3_sbd.composition.HierarchicalSkillEnv:
         primitives:
           right:
-            - jaco/pick-right-div0
-            - jaco/place-towards-arm-div0
+            - jaco2/pick-right-zfree
+            - jaco2/place-towards-arm-zfree
           left:
-            - jaco/pick-right-div0
-            - jaco/place-towards-arm-div0
+            - jaco2/pick-right-zfree
+            - jaco2/place-towards-arm-zfree
         skill_interval: 1
         allow_other_agents: true  # the right-arm primitives act for the left arm too
         behavior: false

@@ -78,7 +78,7 @@ def test_a_misspelt_primitive_names_the_close_shipped_ones(capsys) -> None:
     assert compose.main(["--primitive", "right=jaco/pick", "--primitive", "left=jaco/push-left"]) == 2
     err = capsys.readouterr().err
     assert "No such primitive: jaco/pick (neither a file nor a shipped name)" in err
-    assert "jaco/pick: did you mean jaco/pick-right, jaco/pick-right-div0?" in err
+    assert "jaco/pick: did you mean jaco/pick-right, jaco2/pick-right, jaco/pick-right-div0?" in err
     assert "Shipped: ant/down, " in err and "jaco/push-left-div0" in err
 
 
@@ -86,7 +86,7 @@ def test_an_agent_without_a_primitive_is_named_with_what_could_serve_it(capsys) 
     assert compose.main(["--primitive", "right=jaco/pick-right"]) == 2
     err = capsys.readouterr().err
     assert "JacoPickPushPlace-v0's agents are right, left; every one needs at least one --primitive" in err
-    assert "no primitive for agent left (shipped for it: jaco/push-left, jaco/push-left-div0; with " in err
+    assert "no primitive for agent left (shipped for it: jaco/push-left, jaco/push-left-div0, jaco2/push-left, " in err
     assert "--allow-other-agents also jaco/pick-right, jaco/pick-right-div0, jaco/place-towards-arm" in err
     assert "Traceback" not in err
 

@@ -11,6 +11,8 @@ from jaco_helpers import assert_potentials_telescope, freeze, move_object
 import sb3_sbd  # noqa: F401  (registers the env ids)
 from sb3_sbd.envs.jaco import place_starts
 from sb3_sbd.envs.jaco.place import JacoPlaceCenterEnv
+from sb3_sbd.experiments.place_starts import main as from_primitive
+from sb3_sbd.experiments.place_starts import primitive_policy
 
 PLACE_IDS = ("JacoPlaceCenter-v0", "JacoPlaceTowardsArm-v0")
 GOALS = {("JacoPlaceCenter-v0", "right"): (0.3, -0.02), ("JacoPlaceTowardsArm-v0", "right"): (0.05, -0.2),
@@ -142,17 +144,18 @@ def test_shipped_start_files_by_name():
     assert place_starts.start_state_path("place_starts_jaco2.npz") == place_starts.SHIPPED_DIR / "place_starts_jaco2.npz"
     scripted, from_pick = (gym.make("JacoPlaceCenter-v0", start_states=name) for name in (None, "place_starts_jaco2.npz"))
     assert not np.array_equal(scripted.reset(seed=0)[0], from_pick.reset(seed=0)[0])
-    with pytest.raises(FileNotFoundError, match="place_starts_jaco2.npz"):
+    with pytest.raises(FileNotFoundError, match=r"No start-state file 'place_starts_nothing\.npz'.*place_starts_jaco2\.npz"):
         gym.make("JacoPlaceCenter-v0", start_states="place_starts_nothing.npz")
 
 
 def test_start_states_from_a_pick_primitive(tmp_path):
-    qpos, model, successes = place_starts.collect_start_states(2, seed=3, every=2, primitive="jaco2/pick-right")
+    policy = primitive_policy("jaco2/pick-right", seed=3)
+    qpos, model, successes = place_starts.collect_start_states(2, seed=3, every=2, make_policy=policy)
     assert 1 <= successes <= 2 and len(qpos) > 0
     assert np.all(qpos[:, model.joint("block").qposadr[0] + 2] > place_starts.HELD_HEIGHT)
     out = tmp_path / "starts.npz"
-    place_starts.main(["--primitive", "jaco2/pick-right", "--episodes", "1", "--seed", "3", "--out", str(out)])
+    from_primitive(["--primitive", "jaco2/pick-right", "--episodes", "1", "--seed", "3", "--out", str(out)])
     env = gym.make("JacoPlaceCenter-v0", start_states=str(out))
     assert env.reset(seed=0)[0].shape == (44,)
     with pytest.raises(ValueError, match="observations of size"):
-        place_starts.collect_start_states(1, seed=0, every=1, primitive="ant0/up")
+        place_starts.collect_start_states(1, seed=0, every=1, make_policy=primitive_policy("ant0/up", seed=0))

@@ -62,7 +62,7 @@ def test_manifest_entry_matches_the_file_and_the_run(meta_run, shipped_dir) -> N
     assert (entry["task"], entry["method"], entry["seed"], entry["checkpoint"]) == (TASK, METHOD, SEED, f"{TASK}.zip")
     assert entry["num_timesteps"] == 128 and entry["env_steps"] == 128 and entry["skill_interval"] == 1
     package = hierarchical_kwargs(hyperparams(METHOD, TASK))
-    arm = ["jaco/pick-right", "jaco/place-towards-arm"]
+    arm = ["jaco2/pick-right", "jaco2/place-towards-arm"]
     assert entry["primitives"] == package["primitives"] == {"right": arm, "left": arm}
     primitives = shipped.read_manifest()
     assert entry["primitives_sha256"] == {name: primitives[name]["sha256"] for name in package["primitives"]["right"]}
@@ -134,8 +134,8 @@ def test_an_env_that_does_not_fit_the_policy_is_refused(installed) -> None:
         sb3_sbd.make_composed_env("JacoPickPushPlace-v0", METHOD, meta)
     with pytest.raises(ValueError, match=r"action space HybridBox\(.*\) \(policy\) vs MultiDiscrete\(\[2 2\]\) \(env\)"):
         sb3_sbd.make_composed_env(TASK, "modular", meta)
-    meta.metadata["primitives_sha256"]["jaco/place-towards-arm"] = "0" * 64  # as if the primitive had been reshipped
-    with pytest.raises(ValueError, match="primitive jaco/place-towards-arm is not the file the policy was trained with"):
+    meta.metadata["primitives_sha256"]["jaco2/place-towards-arm"] = "0" * 64  # as if the primitive had been reshipped
+    with pytest.raises(ValueError, match="primitive jaco2/place-towards-arm is not the file the policy was trained with"):
         sb3_sbd.make_composed_env(TASK, METHOD, meta)
 
 
@@ -216,5 +216,12 @@ def test_every_meta_policy_the_package_ships_fits_its_env() -> None:
         assert key == shipped_meta.meta_key(entry["task"], entry["method"]) == entry["file"].removesuffix(".npz")
         policy = sb3_sbd.load_shipped_meta_policy(entry["task"], entry["method"])
         assert policy.metadata["num_timesteps"] == entry["num_timesteps"]
-        sb3_sbd.make_composed_env(entry["task"], entry["method"], policy)  # raises where the spaces do not fit
+        env = sb3_sbd.make_composed_env(entry["task"], entry["method"], policy)  # raises where the spaces do not fit
+        # the primitives it was trained with, whichever the yml composes today (the jaco/ set's policies, jaco2/ there)
+        agents, skills = env.get_wrapper_attr("agents"), env.get_wrapper_attr("skills")
+        for agent, primitives in zip(agents, skills, strict=True):
+            names = entry["primitives"][agent.name]
+            expected = [shipped.load_primitive(name).weights for name in names]
+            for ours, theirs in zip(primitives, expected, strict=True):
+                np.testing.assert_array_equal(ours.weights[0][0], theirs[0][0])
     assert sorted((e["task"], e["method"]) for e in manifest.values()) == sb3_sbd.shipped_meta_policies()

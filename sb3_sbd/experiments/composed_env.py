@@ -5,6 +5,9 @@ a ``Monitor`` (as RL Zoo trains it, so that episode lengths count env steps), th
 for Modular-SBD)::
 
     env = sb3_sbd.make_composed_env("JacoBarMoving-v0", "modular-sbd")
+
+Given a meta policy that records its primitives (a shipped one does), the env composes those instead of the entry's,
+so that a policy trained before the entry moved to other primitives still runs on the ones it learned with.
 """
 
 from __future__ import annotations
@@ -21,7 +24,13 @@ from stable_baselines3.common.monitor import Monitor
 from sb3_sbd.common.latent_space import HybridBox
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy
 from sb3_sbd.composition.shipped import file_sha256, primitive_path, shipped_primitives
-from sb3_sbd.experiments.registry import hierarchical_kwargs, hyperparams, missing_primitives, missing_primitives_message
+from sb3_sbd.experiments.registry import (
+    hierarchical_kwargs,
+    hyperparams,
+    missing_primitives_message,
+    primitive_available,
+    primitive_paths,
+)
 from sb3_sbd.experiments.shipped_meta import meta_key
 
 
@@ -39,7 +48,8 @@ def make_composed_env(
 
     :param task: one of the paper's tasks, e.g. ``"JacoBarMoving-v0"``
     :param method: ``"modular-sbd"`` or ``"modular"``
-    :param policy: a meta policy to check the env against (see :func:`check_fits`); None: nothing is checked
+    :param policy: a meta policy: the env composes the primitives it records for this task (a shipped one does), and
+        is checked against it (see :func:`check_fits`); None: the entry's primitives, nothing checked
     :param render_mode: the task env's render mode (None: the entry's env kwargs as they are)
     :raises FileNotFoundError: when the entry's primitives are neither shipped nor on disk (the message says how
         to make them)
@@ -48,10 +58,13 @@ def make_composed_env(
     from rl_zoo3.utils import get_wrapper_class
 
     meta_key(task, method)  # a modular method and a task of the paper
-    missing = missing_primitives(method, task)
+    entry = hyperparams(method, task)
+    recorded = policy.metadata.get("primitives") if policy is not None else None
+    if isinstance(recorded, dict) and policy is not None and policy.metadata.get("task") == task:
+        entry = with_primitives(entry, recorded)
+    missing = [path for path in primitive_paths(entry) if not primitive_available(path)]
     if missing:
         raise FileNotFoundError(missing_primitives_message(method, task, missing))
-    entry = hyperparams(method, task)
     wrapper = get_wrapper_class(entry)
     if wrapper is None:
         raise ValueError(f"The yml entry of {method} on {task} has no env_wrapper")
@@ -62,6 +75,18 @@ def make_composed_env(
     if policy is not None:
         check_fits(policy, env, primitive_checksums(hierarchical_kwargs(entry)["primitives"]))
     return env
+
+
+def with_primitives(entry: dict[str, Any], primitives: Mapping[str, Sequence[str]]) -> dict[str, Any]:
+    """A copy of a yml entry whose ``HierarchicalSkillEnv`` composes ``primitives`` (agent -> skill list)."""
+    wrappers = entry.get("env_wrapper") or []
+    replaced = []
+    for wrapper in wrappers if isinstance(wrappers, list) else [wrappers]:
+        if isinstance(wrapper, dict) and next(iter(wrapper)).endswith("HierarchicalSkillEnv"):
+            (name, kwargs), *_ = wrapper.items()
+            wrapper = {name: {**kwargs, "primitives": {agent: list(skills) for agent, skills in primitives.items()}}}
+        replaced.append(wrapper)
+    return {**entry, "env_wrapper": replaced}
 
 
 def check_fits(policy: FrozenMetaPolicy, env: gym.Env, primitives_sha256: Mapping[str, str] | None = None) -> None:

@@ -8,7 +8,7 @@ ships two such files for the right arm: ``place_starts.npz``, from scripted pick
 SBD pick ``jaco2/pick-right`` (each episode with its own z ~ N(0, I)), as the reference. Regenerate them with::
 
     python -m sb3_sbd.envs.jaco.place_starts --episodes 50 --seed 0 --every 4
-    python -m sb3_sbd.envs.jaco.place_starts --primitive jaco2/pick-right --out place_starts_jaco2.npz
+    python -m sb3_sbd.experiments.place_starts --primitive jaco2/pick-right --out place_starts_jaco2.npz
 
 A file holds ``qpos`` (N, nq) of the JacoPick scene (right arm) and ``model``, the signature of the scene's
 joint layout. Left-arm starts are the same states moved to the left arm (:func:`to_left_arm`). The place envs'
@@ -94,27 +94,32 @@ def to_left_arm(qpos: np.ndarray, model: mujoco.MjModel) -> np.ndarray:
     return moved
 
 
+#: a new episode's policy: observation -> action
+Actor = Callable[[np.ndarray], np.ndarray]
+#: given the pick env, what gives each new episode its policy
+PolicyMaker = Callable[[gym.Env], Callable[[], Actor]]
+
+
 def collect_start_states(
-    episodes: int, seed: int, every: int, primitive: str | Path | None = None
+    episodes: int, seed: int, every: int, make_policy: PolicyMaker | None = None
 ) -> tuple[np.ndarray, mujoco.MjModel, int]:
     """
     Run a right-arm pick for ``episodes`` seeds; from each successful episode keep every ``every``-th state of its
     second half whose block is above :data:`HELD_HEIGHT`.
 
-    :param primitive: the pick that acts (a shipped primitive's name or a file,
-        :func:`~sb3_sbd.composition.resolve.as_primitive`), deterministically with each episode's z drawn from N(0, I)
-        (NumPy generator of ``seed``); None: the scripted pick
+    :param make_policy: the pick that acts, given the env (a trained primitive:
+        :func:`sb3_sbd.experiments.place_starts.primitive_policy`); None: the scripted pick
     :return: the states, the scene's model, the number of successful episodes
-    :raises ValueError: when the primitive's observation or action size is not the pick's, or no episode succeeds
+    :raises ValueError: when no episode succeeds
     """
     env = gym.make("JacoPick-v0", arm="right")
     core: JacoPickEnv = env.unwrapped  # type: ignore[assignment]
-    act = _scripted(env) if primitive is None else _primitive_actor(primitive, env, np.random.default_rng(seed))
+    new_episode = (make_policy or scripted_policy)(env)
     block = core.model.joint("block").qposadr[0] + 2
     kept, successes = [], 0
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed + episode)
-        policy = act()
+        policy = new_episode()
         states, done, info = [], False, dict[str, Any]()
         while not done:
             obs, _, terminated, truncated, info = env.step(policy(obs))
@@ -129,11 +134,8 @@ def collect_start_states(
     return np.concatenate(kept), core.model, successes
 
 
-Actor = Callable[[np.ndarray], np.ndarray]
-
-
-def _scripted(env: gym.Env) -> Callable[[], Actor]:
-    """A new episode's actor: the scripted pick, reset."""
+def scripted_policy(env: gym.Env) -> Callable[[], Actor]:
+    """Each episode's policy: the scripted pick, reset."""
     policy = ScriptedPick(env)
 
     def episode() -> Actor:
@@ -143,41 +145,31 @@ def _scripted(env: gym.Env) -> Callable[[], Actor]:
     return episode
 
 
-def _primitive_actor(primitive: str | Path, env: gym.Env, rng: np.random.Generator) -> Callable[[], Actor]:
-    """A new episode's actor: the primitive with a new z."""
-    from sb3_sbd.composition.resolve import as_primitive  # composition imports the envs: import it when used
-
-    pick = as_primitive(primitive)
-    obs_dim, action_dim = env.observation_space.shape[0], env.action_space.shape[0]  # type: ignore[index]
-    if (pick.obs_dim, pick.action_dim) != (obs_dim, action_dim):
-        raise ValueError(
-            f"Primitive {primitive} takes observations of size {pick.obs_dim} and acts with {pick.action_dim} values; "
-            f"the right-arm JacoPick-v0 has {obs_dim} and {action_dim}"
-        )
-
-    def episode() -> Actor:
-        z = rng.standard_normal(pick.latent_dim)
-        return lambda obs: pick.act(obs, z) if pick.latent_dim else pick.act(obs)
-
-    return episode
+def save_start_states(out: str | Path, qpos: np.ndarray, model: mujoco.MjModel) -> Path:
+    """Write a start-state file (a bare file name goes to the package's assets/jaco); return its path."""
+    path = Path(out) if Path(out).parent != Path() else SHIPPED_DIR / out
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, qpos=qpos, model=model_signature(model))
+    return path
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def arguments(description: str | None) -> argparse.ArgumentParser:
+    """The options of the start-state commands (this module's and :mod:`sb3_sbd.experiments.place_starts`)."""
+    parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
         "--out", default=DEFAULT_PATH.name, help="output .npz file; a bare file name goes to the package's assets/jaco"
     )
     parser.add_argument("--episodes", type=positive_int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--every", type=positive_int, default=4, help="keep every n-th state (the file stays small)")
-    parser.add_argument("--primitive", help="the pick primitive that acts, a shipped name or a file (default: scripted)")
-    args = parser.parse_args(argv)
-    qpos, model, successes = collect_start_states(args.episodes, args.seed, args.every, args.primitive)
-    out = Path(args.out) if Path(args.out).parent != Path() else SHIPPED_DIR / args.out
-    out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out, qpos=qpos, model=model_signature(model))
-    picker = args.primitive or "scripted"
-    print(f"Wrote {len(qpos)} held states from {successes}/{args.episodes} successful picks ({picker}) to {out}")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    args = arguments(__doc__).parse_args(argv)
+    qpos, model, successes = collect_start_states(args.episodes, args.seed, args.every)
+    out = save_start_states(args.out, qpos, model)
+    print(f"Wrote {len(qpos)} held states from {successes}/{args.episodes} successful scripted picks to {out}")
 
 
 if __name__ == "__main__":
