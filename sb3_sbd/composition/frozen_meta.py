@@ -231,8 +231,6 @@ def _mode(out: np.ndarray, space: HybridBox | spaces.MultiDiscrete) -> np.ndarra
     if not isinstance(space, HybridBox):
         return skills.astype(np.int64)
     means = out[:, bounds[-1] :]
-    if not space.latent_bounded:  # PPO.predict's clip to the Box's float32-max bounds changes no finite mean
-        return np.concatenate([skills.astype(np.float32), means], axis=1)
     # PPO.predict clips Box actions to their bounds: the skill entries are in range, the means are clipped
     return np.clip(np.concatenate([skills.astype(np.float32), means], axis=1), space.low, space.high)
 

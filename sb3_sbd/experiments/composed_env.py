@@ -27,9 +27,9 @@ from sb3_sbd.composition.shipped import file_sha256, primitive_path, shipped_pri
 from sb3_sbd.experiments.registry import (
     hierarchical_kwargs,
     hyperparams,
+    missing_primitives,
     missing_primitives_message,
-    primitive_available,
-    primitive_paths,
+    with_primitives,
 )
 from sb3_sbd.experiments.shipped_meta import meta_key
 
@@ -62,7 +62,7 @@ def make_composed_env(
     recorded = policy.metadata.get("primitives") if policy is not None else None
     if isinstance(recorded, dict) and policy is not None and policy.metadata.get("task") == task:
         entry = with_primitives(entry, recorded)
-    missing = [path for path in primitive_paths(entry) if not primitive_available(path)]
+    missing = missing_primitives(method, task, entry)
     if missing:
         raise FileNotFoundError(missing_primitives_message(method, task, missing))
     wrapper = get_wrapper_class(entry)
@@ -75,18 +75,6 @@ def make_composed_env(
     if policy is not None:
         check_fits(policy, env, primitive_checksums(hierarchical_kwargs(entry)["primitives"]))
     return env
-
-
-def with_primitives(entry: dict[str, Any], primitives: Mapping[str, Sequence[str]]) -> dict[str, Any]:
-    """A copy of a yml entry whose ``HierarchicalSkillEnv`` composes ``primitives`` (agent -> skill list)."""
-    wrappers = entry.get("env_wrapper") or []
-    replaced = []
-    for wrapper in wrappers if isinstance(wrappers, list) else [wrappers]:
-        if isinstance(wrapper, dict) and next(iter(wrapper)).endswith("HierarchicalSkillEnv"):
-            (name, kwargs), *_ = wrapper.items()
-            wrapper = {name: {**kwargs, "primitives": {agent: list(skills) for agent, skills in primitives.items()}}}
-        replaced.append(wrapper)
-    return {**entry, "env_wrapper": replaced}
 
 
 def check_fits(policy: FrozenMetaPolicy, env: gym.Env, primitives_sha256: Mapping[str, str] | None = None) -> None:

@@ -95,7 +95,7 @@ class PrimitiveRecipe:
 
 
 ANT_DIRECTIONS = ("up", "down", "left", "right")
-#: the place starts of the jaco2 set: held states of jaco2/pick-right's successful episodes (sb3_sbd.envs.jaco.place_starts)
+#: the place starts of the jaco2 set: held states of jaco2/pick-right's episodes (sb3_sbd.experiments.place_starts)
 JACO2_STARTS = "place_starts_jaco2.npz"
 
 #: The primitives of hyperparams/ppo.yml and ppo_modular.yml, by name (without ``-div0`` or ``-zfree``).

@@ -10,7 +10,7 @@ neither the method runner nor the command line.
 from __future__ import annotations
 
 import pathlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -75,15 +75,35 @@ def hyperparams(method: str, task: str) -> dict[str, Any]:
     return yml_entry(get_method(method).config_path, check_task(task))
 
 
+def _wrappers(entry: dict[str, Any]) -> list[Any]:
+    """A yml entry's ``env_wrapper`` as a list (one wrapper may be given alone)."""
+    wrappers = entry.get("env_wrapper") or []
+    return wrappers if isinstance(wrappers, list) else [wrappers]
+
+
+def _is_hierarchical(wrapper: Any) -> bool:
+    """Whether an ``env_wrapper`` item is ``{<...>.HierarchicalSkillEnv: kwargs}``."""
+    return isinstance(wrapper, dict) and bool(wrapper) and next(iter(wrapper)).endswith("HierarchicalSkillEnv")
+
+
 def hierarchical_kwargs(entry: dict[str, Any]) -> dict[str, Any]:
     """The arguments a yml entry gives its ``HierarchicalSkillEnv`` wrapper ({} for non-modular methods)."""
-    wrappers = entry.get("env_wrapper") or []
-    for wrapper in wrappers if isinstance(wrappers, list) else [wrappers]:
-        if isinstance(wrapper, dict):
-            (name, kwargs), *_ = wrapper.items()
-            if name.endswith("HierarchicalSkillEnv"):
-                return dict(kwargs)
+    for wrapper in _wrappers(entry):
+        if _is_hierarchical(wrapper):
+            return dict(next(iter(wrapper.values())))
     return {}
+
+
+def with_primitives(entry: dict[str, Any], primitives: Mapping[str, Sequence[str]]) -> dict[str, Any]:
+    """A copy of a yml entry whose ``HierarchicalSkillEnv`` composes ``primitives`` (agent -> skill list)."""
+    composed = {agent: list(skills) for agent, skills in primitives.items()}
+
+    def replaced(wrapper: Any) -> Any:
+        if not _is_hierarchical(wrapper):
+            return wrapper
+        return {name: {**kwargs, "primitives": composed} for name, kwargs in wrapper.items()}
+
+    return {**entry, "env_wrapper": [replaced(wrapper) for wrapper in _wrappers(entry)]}
 
 
 def primitive_paths(entry: dict[str, Any]) -> list[str]:
@@ -129,9 +149,14 @@ def primitive_command(path: str | pathlib.Path) -> str | None:
     return command
 
 
-def missing_primitives(method: str, task: str) -> list[str]:
-    """The primitives a method needs on a task that are not on disk (relative paths: from the working directory)."""
-    return [path for path in primitive_paths(hyperparams(method, task)) if not primitive_available(path)]
+def missing_primitives(method: str, task: str, entry: dict[str, Any] | None = None) -> list[str]:
+    """
+    The primitives a method needs on a task that are not on disk (relative paths: from the working directory).
+
+    :param entry: the yml entry whose primitives are meant (default: the package's entry of the method and task)
+    """
+    needed = primitive_paths(hyperparams(method, task) if entry is None else entry)
+    return [path for path in needed if not primitive_available(path)]
 
 
 def missing_primitives_message(method: str, task: str, missing: Sequence[str]) -> str:
