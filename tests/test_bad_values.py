@@ -334,7 +334,9 @@ def test_a_clamp_that_pins_most_targets_warns_once():
     [
         ({"allow_other_agents": "false"}, "allow_other_agents must be True or False, got 'false'"),
         ({"behavior": "False"}, "behavior must be True or False, got 'False'"),
-        ({"zero_z": 1}, "zero_z must be True or False, got 1"),
+        ({"zero_z": 1}, r"zero_z must be True, False or a list of agent names of \['a', 'b'\], got 1"),
+        ({"zero_z": "a"}, r"zero_z must be True, False or a list of agent names of \['a', 'b'\], got 'a'"),
+        ({"zero_z": ["a", "c"]}, r"zero_z names unknown agent\(s\) \['c'\]; the env's agents are \['a', 'b'\]"),
         ({"timeout_as_terminal": "yes"}, "timeout_as_terminal must be True or False, got 'yes'"),
         ({"latent_bound": 0}, "latent_bound must be a number > 0, got 0"),
         ({"latent_bound": float("nan")}, "latent_bound must be a number > 0"),
@@ -355,7 +357,7 @@ def test_hierarchical_env_refuses_skills_and_z_out_of_shape_or_range():
         env.step({"skill": np.array([0, 0, 0]), "z": z})
     with pytest.raises(ValueError, match=r"z has shape \(3,\), expected \(2, 2\)"):
         env.step({"skill": np.array([0, 0]), "z": np.zeros(3)})
-    with pytest.raises(ValueError, match=r"set_zero_z: zero_z must be True or False"):
+    with pytest.raises(ValueError, match=r"zero_z must be True, False or a list of agent names"):
         env.set_zero_z("yes")
 
 

@@ -201,10 +201,17 @@ def test_behavior_usage_tells_a_policy_that_steers_with_z_from_one_that_does_not
     np.testing.assert_allclose(constant.within_episode_std, 0.0, atol=1e-12)
     np.testing.assert_allclose(constant.mean_abs, 0.5)
     assert "with z = 0" in str(usage)
+    # one agent's z = 0 leaves that agent's point where it starts, so neither alone succeeds
+    assert set(usage.success_zero_z_per_agent) == {"a", "b"}
+    assert all(rate.mean <= 0.1 for rate in usage.success_zero_z_per_agent.values())
+    assert "with a's z = 0" in str(usage)
+    assert behavior_usage(SteerByZ(), steered_env(), n_eval_episodes=2, per_agent=False).success_zero_z_per_agent == {}
     # the same start states in both evaluations: with primitives that ignore z, both score exactly the same
     reach = FlatHybridAction(HierarchicalSkillEnv(TwoPointReach(), {"a": [reach_primitive()], "b": [reach_primitive()]}))
     same = behavior_usage(SteerByZ(), reach, n_eval_episodes=6, seed=3)
     np.testing.assert_array_equal(same.success.returns, same.success_zero_z.returns)
+    for rate in same.success_zero_z_per_agent.values():
+        np.testing.assert_array_equal(same.success.returns, rate.returns)
     assert len(set(same.success.returns.tolist())) == 6  # six different starts
     assert reach.get_wrapper_attr("zero_z") is False  # put back
 

@@ -211,6 +211,24 @@ def test_zero_z_gives_the_primitives_zero_and_reports_the_chosen_z() -> None:
     assert vec.get_attr("zero_z") == [True]
 
 
+def test_zero_z_of_one_agent_leaves_the_other_agents_z() -> None:
+    recorder = Recorder(TwoPointReach())
+    w_z = np.array([[1.0, 0.0], [0.0, -1.0]])
+    primitives = {"a": [linear_primitive(w_z=w_z)], "b": [linear_primitive(w_z=w_z)]}
+    env = HierarchicalSkillEnv(recorder, primitives, zero_z=["b"])
+    assert env.zero_z == ("b",)
+    env.reset(seed=0)
+    z = np.array([[0.2, 0.4], [-0.6, 0.5]], dtype=np.float32)
+    env.step({"skill": np.zeros(2, dtype=np.int64), "z": z})
+    # agent b acts first in the joint action (TwoPointReach's layout), then a
+    np.testing.assert_allclose(recorder.actions[-1], np.tanh([0.0, 0.0, 0.2, -0.4]), rtol=1e-5, atol=1e-7)
+    env.set_zero_z(["a"])
+    env.step({"skill": np.zeros(2, dtype=np.int64), "z": z})
+    np.testing.assert_allclose(recorder.actions[-1], np.tanh([-0.6, -0.5, 0.0, 0.0]), rtol=1e-5, atol=1e-7)
+    env.set_zero_z([])
+    assert env.zero_z == ()
+
+
 def test_sbd_trained_primitive_from_a_zip(sbd_primitive_path: str) -> None:
     recorder = Recorder(TwoPointReach())
     env = HierarchicalSkillEnv(recorder, {"a": [sbd_primitive_path], "b": [sbd_primitive_path]})

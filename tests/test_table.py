@@ -60,10 +60,11 @@ def logs(tmp_path: pathlib.Path) -> pathlib.Path:
     root = tmp_path / "logs"
     # RL on Pick-Push-Place, two seeds: only the last evaluation of each counts (3 of 8 pooled episodes succeed).
     fake_run(root, "rl", "JacoPickPushPlace-v0", 1, [[True, True, True, True], [True, False, False, False]])
-    fake_run(root, "rl", "JacoPickPushPlace-v0", 2, [[True, True, False, False]])
+    fake_run(root, "rl", "JacoPickPushPlace-v0", 2, [[True, True, False, False]], steps=(500_000, 500_000))
     fake_run(root, "marl", "AntPush-v0", 1, [[False] * 5])
     pick, push = primitive(tmp_path / "pick.npz", 300), primitive(tmp_path / "push.npz", 500)
-    wrapper = [{"sb3_sbd.composition.HierarchicalSkillEnv": {"primitives": {"right": [pick, push], "left": [push]}}}]
+    hierarchical = {"primitives": {"right": [pick, push], "left": [push]}, "skill_interval": 5}
+    wrapper = [{"sb3_sbd.composition.HierarchicalSkillEnv": hierarchical}]
     fake_run(root, "modular-sbd", "JacoPickPushPlace-v0", 1, [[True] * 9 + [False]], {"env_wrapper": wrapper})
     (root / "rl" / "sac" / "JacoPickPushPlace-v0_3").mkdir()  # started, never evaluated
     (root / "rl" / "sac" / "Pendulum-v1_1").mkdir()
@@ -78,10 +79,13 @@ def test_table_rows(logs: pathlib.Path, tmp_path: pathlib.Path, capsys) -> None:
     assert "| RL | 0.375 +- 0.484 |  |" in text
     assert "| MARL |  | 0.000 +- 0.000 |" in text
     assert "| Modular-SBD | 0.900 +- 0.300 |  |" in text
-    # seeds 0.25 and 0.5: pooled 3 of 8, across seeds 0.375 +- 0.125; the paper's figure beside them
-    assert "| JacoPickPushPlace-v0 | RL | 2 | 8 | 0.375 +- 0.484 | 0.375 +- 0.125 | 0.000 +- 0.000 |" in text
-    assert "| JacoPickPushPlace-v0 | Modular-SBD | 1 | 10 | 0.900 +- 0.300 | 0.900 +- 0.000 | 0.902 +- 0.298 |" in text
-    assert "| AntPush-v0 | MARL | 1 | 5 | 0.000 +- 0.000 | 0.000 +- 0.000 | 0.000 +- 0.000 |" in text
+    # seeds 0.25 and 0.5: pooled 3 of 8, across seeds 0.375 +- 0.125; the runs' env steps (a modular run's meta steps
+    # x T_low), the paper's figure and its env steps beside them
+    row = "| JacoPickPushPlace-v0 | RL | 2 | 8 | 0.375 +- 0.484 | 0.375 +- 0.125 | 1k-500k | 0.000 +- 0.000 | 2.9M |"
+    assert row in text
+    row = "| JacoPickPushPlace-v0 | Modular-SBD | 1 | 10 | 0.900 +- 0.300 | 0.900 +- 0.000 | 5k | 0.902 +- 0.298 | 2M |"
+    assert row in text
+    assert "| AntPush-v0 | MARL | 1 | 5 | 0.000 +- 0.000 | 0.000 +- 0.000 | 1k | 0.000 +- 0.000 | 3M |" in text
     assert text.index("| RL |") < text.index("| MARL |") < text.index("| Modular-SBD |"), "Table 1's order"
     assert text.index("| JacoPickPushPlace-v0 | Modular-SBD |") < text.index("| AntPush-v0 | MARL |"), "by task"
     for task in ("JacoPickPushPlace-v0", "AntPush-v0"):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import pathlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -115,39 +115,51 @@ class BehaviorUsage:
     """
     Whether a Modular-SBD meta policy uses the behavior embeddings z it chooses (the stage analysis of Lee, Yang,
     Lim, ICLR 2020): how much its z moves within an episode, and what its success becomes when every primitive
-    gets z = 0 instead (the same start states).
+    gets z = 0 instead, and when one agent's primitives do while the others keep the chosen z (the same start
+    states each time).
 
     :param within_episode_std: per agent, the standard deviation of the chosen z over an episode's meta steps,
         averaged over z's entries, then over the episodes
     :param mean_abs: per agent, the mean absolute value of the chosen z's entries over all meta steps
     :param success: the evaluation with the chosen z
     :param success_zero_z: the evaluation with z forced to 0
+    :param success_zero_z_per_agent: per agent name, the evaluation with that agent's z forced to 0 only (empty
+        when not measured, or with one agent)
     """
 
     within_episode_std: np.ndarray
     mean_abs: np.ndarray
     success: SuccessRate
     success_zero_z: SuccessRate
+    success_zero_z_per_agent: dict[str, SuccessRate] = field(default_factory=dict)
 
     def __str__(self) -> str:
         spread = ", ".join(f"{s:.3f}" for s in self.within_episode_std)
         return (
             f"z spread within an episode per agent: {spread}; success {self.success.mean:.3f}, "
-            f"with z = 0: {self.success_zero_z.mean:.3f} ({self.success.n_episodes} episodes each)"
+            f"with z = 0: {self.success_zero_z.mean:.3f}"
+            + "".join(f", with {name}'s z = 0: {rate.mean:.3f}" for name, rate in self.success_zero_z_per_agent.items())
+            + f" ({self.success.n_episodes} episodes each)"
         )
 
 
 def behavior_usage(
-    model: PolicyPredictor, env: VecEnv | gym.Env, n_eval_episodes: int = 100, seed: int | None = 0
+    model: PolicyPredictor,
+    env: VecEnv | gym.Env,
+    n_eval_episodes: int = 100,
+    seed: int | None = 0,
+    per_agent: bool = True,
 ) -> BehaviorUsage:
     """
-    Evaluate a Modular-SBD meta policy twice, deterministically: as it is, recording the z it chooses (the ``z`` of
-    :class:`~sb3_sbd.composition.HierarchicalSkillEnv`'s info), then with z forced to 0 (its ``set_zero_z``).
+    Evaluate a Modular-SBD meta policy deterministically: as it is, recording the z it chooses (the ``z`` of
+    :class:`~sb3_sbd.composition.HierarchicalSkillEnv`'s info), then with z forced to 0 (its ``set_zero_z``), then,
+    with ``per_agent`` and several agents, with one agent's z forced to 0 at a time.
 
     :param model: the meta policy (PPO, or :func:`sb3_sbd.load_meta_policy`'s)
     :param env: the hierarchical env (``behavior=True``), or a VecEnv of them
     :param n_eval_episodes: episodes of each evaluation
     :param seed: seed of the env before each evaluation, so that both see the same start states (None: not seeded)
+    :param per_agent: also evaluate with each agent's z forced to 0 alone (one more evaluation per agent)
     :raises ValueError: when the env does not report the chosen z (a Modular env, ``behavior=False``)
     """
     vec_env = env if isinstance(env, VecEnv) else DummyVecEnv([lambda: env])  # type: ignore[list-item, return-value]
@@ -163,19 +175,24 @@ def behavior_usage(
             if counted:
                 episodes.append(episode)
 
+    def evaluate_with_zero_z(zero_z: bool | list[str]) -> SuccessRate:
+        vec_env.env_method("set_zero_z", zero_z)
+        try:
+            if seed is not None:
+                vec_env.seed(seed)
+            return evaluate_success(model, vec_env, n_eval_episodes)
+        finally:
+            vec_env.env_method("set_zero_z", False)
+
     if seed is not None:
         vec_env.seed(seed)
     success = evaluate_success(model, vec_env, n_eval_episodes, on_step=record)
-    vec_env.env_method("set_zero_z", True)
-    try:
-        if seed is not None:
-            vec_env.seed(seed)
-        success_zero_z = evaluate_success(model, vec_env, n_eval_episodes)
-    finally:
-        vec_env.env_method("set_zero_z", False)
+    success_zero_z = evaluate_with_zero_z(True)
+    names = [agent.name for agent in vec_env.get_attr("agents", [0])[0]]
+    per_agent_rates = {name: evaluate_with_zero_z([name]) for name in names} if per_agent and len(names) > 1 else {}
     spread = np.mean([z.std(axis=0).mean(axis=-1) for z in episodes], axis=0)
     mean_abs = np.abs(np.concatenate(episodes)).mean(axis=(0, 2))
-    return BehaviorUsage(spread, mean_abs, success, success_zero_z)
+    return BehaviorUsage(spread, mean_abs, success, success_zero_z, per_agent_rates)
 
 
 @dataclass(frozen=True)

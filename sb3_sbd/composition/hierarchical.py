@@ -73,9 +73,10 @@ class HierarchicalSkillEnv(gym.Wrapper):
         primitive of an agent the env does not have (``"ant"`` in a two-ant env) is accepted for any agent.
     :param meta_obs_indices: the observation entries the meta policy sees (default:
         ``sb3_sbd.envs.get_meta_obs_indices(env)``)
-    :param zero_z: give every primitive z = 0 whatever the meta policy chose (the action space is unchanged): the
-        stage analysis's test of whether a Modular-SBD meta policy uses z (also settable later with
-        :meth:`set_zero_z`, e.g. ``vec_env.env_method("set_zero_z", True)``)
+    :param zero_z: give the primitives z = 0 whatever the meta policy chose (the action space is unchanged): the
+        stage analysis's test of whether a Modular-SBD meta policy uses z. True: every agent's primitive; a list of
+        agent names: those agents' only, the others keep the chosen z (whose z matters). Also settable later with
+        :meth:`set_zero_z`, e.g. ``vec_env.env_method("set_zero_z", ["right"])``
     :param timeout_as_terminal: end an episode that the env truncates (its time limit) as terminated instead, so
         that PPO does not bootstrap the last meta step from the value of the last observation: the reference
         implementation's meta policy treats the time limit as a terminal state. ``info["TimeLimit.truncated"]`` of
@@ -91,7 +92,7 @@ class HierarchicalSkillEnv(gym.Wrapper):
         latent_bound: float | None = 3.0,
         allow_other_agents: bool = False,
         meta_obs_indices: Sequence[int] | np.ndarray | None = None,
-        zero_z: bool = False,
+        zero_z: bool | Sequence[str] = False,
         timeout_as_terminal: bool = False,
     ) -> None:
         super().__init__(env)
@@ -114,8 +115,8 @@ class HierarchicalSkillEnv(gym.Wrapper):
         self.skill_interval = int(skill_interval)
         self.behavior = check_flag(behavior, "behavior", "HierarchicalSkillEnv: ")
         self.allow_other_agents = check_flag(allow_other_agents, "allow_other_agents", "HierarchicalSkillEnv: ")
-        zero_z = check_flag(zero_z, "zero_z", "HierarchicalSkillEnv: ")
         self.timeout_as_terminal = check_flag(timeout_as_terminal, "timeout_as_terminal", "HierarchicalSkillEnv: ")
+        self.set_zero_z(zero_z)
         # 0 would clip every z to 0; NaN would pass every z through NaN; None or inf: unbounded
         latent_bound = check_real(
             math.inf if latent_bound is None else latent_bound,
@@ -147,7 +148,6 @@ class HierarchicalSkillEnv(gym.Wrapper):
             self.action_space = skill_space
         self.latent_bound = float(latent_bound)
         self._clip_z = math.isfinite(self.latent_bound)
-        self.zero_z = zero_z
         self.meta_obs_indices = self._meta_indices(env, meta_obs_indices)
         # the whole observation in order (every env but AntPush): hand it on without a copy at every step
         self._sees_all = np.array_equal(self.meta_obs_indices, np.arange(env.observation_space.shape[0]))  # type: ignore[index]
@@ -173,9 +173,25 @@ class HierarchicalSkillEnv(gym.Wrapper):
     def _meta_obs(self, obs: np.ndarray) -> np.ndarray:
         return obs if self._sees_all else obs[self.meta_obs_indices]
 
-    def set_zero_z(self, zero_z: bool) -> None:
-        """Give the primitives z = 0 from now on (True) or the meta policy's z (False); see ``zero_z``."""
-        self.zero_z = check_flag(zero_z, "zero_z", "HierarchicalSkillEnv.set_zero_z: ")
+    def set_zero_z(self, zero_z: bool | Sequence[str]) -> None:
+        """
+        Give the primitives z = 0 from now on: every agent's (True), the named agents' (a list of names), or none,
+        the meta policy's z (False or an empty list); see ``zero_z``. ``self.zero_z`` holds the bool or the names.
+        """
+        names = [agent.name for agent in self.agents]
+        if isinstance(zero_z, (bool, np.bool_)):
+            self.zero_z: bool | tuple[str, ...] = bool(zero_z)
+            self._zeroed = tuple(bool(zero_z) for _ in names)
+            return
+        if isinstance(zero_z, str) or not isinstance(zero_z, Sequence) or not all(isinstance(n, str) for n in zero_z):
+            raise ValueError(
+                f"HierarchicalSkillEnv: zero_z must be True, False or a list of agent names of {names}, got {zero_z!r}"
+            )
+        unknown = sorted(set(zero_z) - set(names))
+        if unknown:
+            raise ValueError(f"HierarchicalSkillEnv: zero_z names unknown agent(s) {unknown}; the env's agents are {names}")
+        self.zero_z = tuple(zero_z)
+        self._zeroed = tuple(name in zero_z for name in names)
 
     def _check_primitives(self) -> None:
         reference = self.skills[0][0].latent_dim
@@ -239,10 +255,10 @@ class HierarchicalSkillEnv(gym.Wrapper):
             raise RuntimeError("Call reset() before step()")
         skills, latents = self._parse(action)
         primitives = [agent_skills[skill] for agent_skills, skill in zip(self.skills, skills, strict=True)]
-        if latents is None or self.zero_z:
+        if latents is None:
             zs = [np.zeros(primitive.latent_dim, dtype=np.float32) for primitive in primitives]
         else:
-            zs = list(latents)
+            zs = [np.zeros_like(z) if zeroed else z for z, zeroed in zip(latents, self._zeroed, strict=True)]
         chosen = [
             (agent.obs_indices, agent.action_indices, primitive.act, z)
             for agent, primitive, z in zip(self.agents, primitives, zs, strict=True)

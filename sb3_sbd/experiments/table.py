@@ -27,16 +27,29 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sb3_sbd.analysis.evaluation import SeedSummary, SuccessRate, format_table, plot_success_curves, primitive_training_steps
-from sb3_sbd.common.checks import positive_int
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
 from sb3_sbd.common.safe_yaml import load_yaml
 from sb3_sbd.common.save_util import training_progress
-from sb3_sbd.experiments.registry import METHODS, TASKS, primitive_paths
+from sb3_sbd.experiments.registry import METHODS, TASKS, hierarchical_kwargs, primitive_paths
 
 #: The paper's Table 1 (success rate, Bernoulli std of the pooled episodes), by the runner's method names.
 PAPER_TABLE_1: dict[str, dict[str, tuple[float, float]]] = {
     **{method: dict.fromkeys(TASKS, (0.0, 0.0)) for method in ("rl", "marl", "rl-sbd", "marl-sbd")},
     "modular": {"JacoPickPushPlace-v0": (0.324, 0.468), "JacoBarMoving-v0": (0.917, 0.276), "AntPush-v0": (0.003, 0.058)},
     "modular-sbd": {"JacoPickPushPlace-v0": (0.902, 0.298), "JacoBarMoving-v0": (0.950, 0.218), "AntPush-v0": (0.323, 0.468)},
+}
+
+#: The env steps behind the paper's Table 1 (docs/baselines.md): the non-modular methods train for the modular
+#: methods' composition plus their primitives' steps; the modular methods' composition alone is given here.
+PAPER_ENV_STEPS: dict[str, dict[str, int]] = {
+    **{
+        method: {"JacoPickPushPlace-v0": 2_900_000, "JacoBarMoving-v0": 3_200_000, "AntPush-v0": 3_000_000}
+        for method in ("rl", "marl", "rl-sbd", "marl-sbd")
+    },
+    **{
+        method: {"JacoPickPushPlace-v0": 2_000_000, "JacoBarMoving-v0": 2_000_000, "AntPush-v0": 1_000_000}
+        for method in ("modular", "modular-sbd")
+    },
 }
 
 _RUN = re.compile(r"^(?P<task>.+)_(?P<id>\d+)(_[0-9a-f-]{36})?$")
@@ -113,16 +126,38 @@ def collect_runs(log_folder: str | pathlib.Path) -> Runs:
     return runs
 
 
-def charged_steps(run: pathlib.Path, task: str) -> int:
-    """The primitives' training steps of a modular run, from the primitives its saved config names (0 otherwise)."""
+def _saved_entry(run: pathlib.Path, task: str) -> dict:
+    """The hyperparameters RL Zoo saved with a run ({} when it saved none)."""
     config = run / task / "config.yml"
     if not config.is_file():
-        return 0
+        return {}
     entry = load_yaml(config)  # RL Zoo's python tags read as plain data, nothing constructed
     if not isinstance(entry, dict):
         raise ValueError(f"{config} is not a YAML mapping")
-    paths = primitive_paths(entry)
+    return entry
+
+
+def charged_steps(run: pathlib.Path, task: str) -> int:
+    """The primitives' training steps of a modular run, from the primitives its saved config names (0 otherwise)."""
+    paths = primitive_paths(_saved_entry(run, task))
     return primitive_training_steps(paths) if paths else 0
+
+
+def run_env_steps(run: pathlib.Path, task: str) -> int:
+    """
+    The env steps a finished run trained for: its final model's steps, times the skill interval T_low for a modular
+    run, whose steps are meta steps (an episode that ends inside an interval takes fewer; at most T_low - 1 each).
+    """
+    reached, _ = training_progress(run / f"{task}.zip")
+    hierarchical = hierarchical_kwargs(_saved_entry(run, task))
+    interval = int(hierarchical.get("skill_interval", DEFAULT_SKILL_INTERVAL)) if hierarchical else 1
+    return int(reached or 0) * interval
+
+
+def _steps(counts: Sequence[int]) -> str:
+    """``"500k"``, ``"2.9M"``, or the range ``"500k-1M"`` of several runs."""
+    shown = [f"{n / 1e6:.3g}M" if n >= 1_000_000 else f"{n / 1e3:.3g}k" for n in (min(counts), max(counts))]
+    return shown[0] if shown[0] == shown[1] else "-".join(shown)
 
 
 def results_table(runs: Runs) -> str:
@@ -140,16 +175,19 @@ def results_table(runs: Runs) -> str:
         format_table({METHODS[m].label: row for m, row in summaries.items()}),
         "",
         "Per task and method: the pooled episodes (Bernoulli std), the spread across seeds (mean +- population std of "
-        "the seeds' success rates) and the paper's Table 1:",
+        "the seeds' success rates), the env steps each run trained for (a modular run's meta steps x T_low, its "
+        "primitives' training not counted) and the paper's Table 1 with the env steps behind it (the non-modular "
+        "methods': the modular methods' composition plus their primitives' training):",
         "",
-        "| task | method | seeds | episodes | pooled | across seeds | paper |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| task | method | seeds | episodes | pooled | across seeds | env steps | paper | paper's env steps |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for task in TASKS:
         for method, row in summaries.items():
             if (s := row.get(task)) is None:
                 continue
             paper = PAPER_TABLE_1.get(method, {}).get(task)
+            paper_steps = PAPER_ENV_STEPS.get(method, {}).get(task)
             cells = [
                 task,
                 METHODS[method].label,
@@ -157,7 +195,9 @@ def results_table(runs: Runs) -> str:
                 str(s.pooled.n_episodes),
                 f"{s.pooled.mean:.3f} +- {s.pooled.std:.3f}",
                 f"{s.mean:.3f} +- {s.std:.3f}",
+                _steps([run_env_steps(run, task) for run, _ in runs.results[method][task]]),
                 "" if paper is None else f"{paper[0]:.3f} +- {paper[1]:.3f}",
+                "" if paper_steps is None else _steps([paper_steps]),
             ]
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
