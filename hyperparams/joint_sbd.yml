@@ -22,6 +22,11 @@ default: &defaults
   train_freq: [1, "episode"]
   gradient_steps: 50
   monitor_kwargs: "dict(info_keywords=('is_success',))"
+  # model and replay buffer every 100k env steps, so that `methods train --resume` continues a stopped run
+  # (sb3_sbd/common/checkpoints.py; the two newest buffers are kept, each the size of the replay memory)
+  callback:
+    - sb3_sbd.common.checkpoints.ResumableCheckpointCallback:
+        save_freq: 100000
 
 JacoPickPushPlace-v0:
   <<: *defaults

@@ -3,7 +3,10 @@ checkpoint, evaluated once at its end, into the table."""
 
 import pathlib
 
+import pytest
+
 from sb3_sbd.experiments import methods, table
+from sb3_sbd.experiments.registry import METHODS, TASKS, hyperparams
 
 # two PPO rollouts of 40 meta steps (one Ant Push episode each, T_low 5), a checkpoint after each
 TINY = ["train", "modular-sbd", "AntPush-v0", "--seeds", "0", "-n", "80", "--eval-episodes", "1", "--n-evals", "1"]
@@ -42,3 +45,30 @@ def test_resume_continues_a_killed_run_from_its_newest_checkpoint_into_the_table
     assert methods.main([*TINY, "--resume"]) == 0
     assert f"finished already in {second}, skipped" in capsys.readouterr().out
     assert sorted(path.name for path in runs.iterdir()) == ["AntPush-v0_1", "AntPush-v0_2"], "nothing trained again"
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_every_method_saves_resumable_checkpoints_on_every_task(method):
+    """Without a checkpoint in its yml, --resume would start a stopped run again from step 0."""
+    for task in TASKS:
+        callbacks = hyperparams(method, task).get("callback") or []
+        names = [next(iter(c)) if isinstance(c, dict) else c for c in callbacks]
+        assert "sb3_sbd.common.checkpoints.ResumableCheckpointCallback" in names, f"{method} on {task}"
+
+
+def test_resume_continues_a_stopped_joint_sbd_run(tmp_path, monkeypatch, capsys):
+    """RL-SBD (JointSBD: SAC-SBD under a PPO meta policy) resumes from its checkpoint with its replay buffer."""
+    monkeypatch.chdir(tmp_path)
+    tiny = ["train", "rl-sbd", "JacoBarMoving-v0", "--seeds", "0", "-n", "400", "--eval-episodes", "1", "--n-evals", "1"]
+    tiny += ["--verbose", "0", "--hyperparams", "learning_starts:100", "gradient_steps:1"]
+    tiny += ["callback:[{'sb3_sbd.common.checkpoints.ResumableCheckpointCallback':{'save_freq':200}}]"]
+    assert methods.main(tiny) == 0
+    first = pathlib.Path("logs/rl-sbd/joint_sbd/JacoBarMoving-v0_1")
+    assert (first / "checkpoint_200_steps.replay_buffer.npz").is_file()
+    for path in [first / "JacoBarMoving-v0.zip", *first.glob("checkpoint_400_steps.*")]:
+        path.unlink()
+    capsys.readouterr()
+    assert methods.main([*tiny, "--resume"]) == 0
+    assert f"-i {first / 'checkpoint_200_steps.zip'} --eval-freq 200" in capsys.readouterr().out
+    second = pathlib.Path("logs/rl-sbd/joint_sbd/JacoBarMoving-v0_2")
+    assert methods.finished_run(methods.run_folders("logs", "rl-sbd", "JacoBarMoving-v0", 0), 400) == second
