@@ -6,6 +6,7 @@ copies; the AntPush-v0 yml entries that set them.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
 import math
@@ -23,6 +24,7 @@ from test_hierarchical import linear_primitive, reach_primitive
 from toy_envs import HybridBandit, TwoPointReach
 
 import sb3_sbd
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL
 from sb3_sbd.common.latent_space import UNBOUNDED_LATENT, HybridBox
 from sb3_sbd.common.safe_yaml import read_python_value
 from sb3_sbd.composition import FlatHybridAction, FrozenPrimitive, HierarchicalSkillEnv, InputNormalization
@@ -34,6 +36,7 @@ from sb3_sbd.composition.meta_policy import (
     ScaledMultiCategoricalDistribution,
 )
 from sb3_sbd.experiments.methods import hierarchical_kwargs, hyperparams
+from sb3_sbd.experiments.registry import skill_interval
 
 REFERENCE = {"state_dependent_log_std": True, "categorical_entropy_scale": 10.0}
 
@@ -285,6 +288,19 @@ def test_ant_push_entries_set_the_reference_values(method: str) -> None:
         jaco = hyperparams(method, task)
         assert "policy_kwargs" not in jaco and "normalize_advantage" not in jaco and jaco["ent_coef"] == 1e-4
         assert not {"latent_bound", "timeout_as_terminal"} & set(hierarchical_kwargs(jaco))
+
+
+@pytest.mark.parametrize("method", ["modular-sbd", "modular", "rl", "marl-sbd"])
+def test_skill_interval_of_an_entry_counts_env_steps_per_training_step(method: str) -> None:
+    # the reference's T_low: 1 on the Jaco tasks, 5 on Ant Push; a non-modular run's steps are env steps
+    modular = method.startswith("modular")
+    assert skill_interval(hyperparams(method, "AntPush-v0")) == (5 if modular else 1)
+    assert skill_interval(hyperparams(method, "JacoPickPushPlace-v0")) == 1
+    entry = copy.deepcopy(hyperparams(method, "AntPush-v0"))
+    if modular:  # the wrapper's default where an entry gives no interval
+        (wrapper,) = [w for w in entry["env_wrapper"] if isinstance(w, dict) and "HierarchicalSkillEnv" in next(iter(w))]
+        next(iter(wrapper.values())).pop("skill_interval")
+        assert skill_interval(entry) == DEFAULT_SKILL_INTERVAL
 
 
 def test_ant_push_composed_env_is_unbounded_and_terminal_at_the_time_limit() -> None:

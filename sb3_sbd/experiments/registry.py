@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.composition.shipped import shipped_primitives
 from sb3_sbd.experiments.recipes import PrimitiveRecipe, find_recipe, log_folder, name_of_folder
@@ -92,6 +93,15 @@ def hierarchical_kwargs(entry: dict[str, Any]) -> dict[str, Any]:
         if _is_hierarchical(wrapper):
             return dict(next(iter(wrapper.values())))
     return {}
+
+
+def skill_interval(entry: dict[str, Any]) -> int:
+    """
+    The skill interval T_low of a yml entry: env steps per step of its ``HierarchicalSkillEnv`` (the wrapper's
+    default when the entry gives none), 1 for a non-modular method's entry, whose steps are env steps.
+    """
+    hierarchical = hierarchical_kwargs(entry)
+    return int(hierarchical.get("skill_interval", DEFAULT_SKILL_INTERVAL)) if hierarchical else 1
 
 
 def with_primitives(entry: dict[str, Any], primitives: Mapping[str, Sequence[str]]) -> dict[str, Any]:

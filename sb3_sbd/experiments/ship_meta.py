@@ -24,14 +24,21 @@ from typing import Any
 import numpy as np
 
 import sb3_sbd
-from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
+from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.save_util import write_manifest_entry
 from sb3_sbd.composition.shipped import file_sha256
 from sb3_sbd.experiments import shipped_meta
 from sb3_sbd.experiments.composed_env import compose, primitive_checksums
 from sb3_sbd.experiments.evaluate_meta import evaluate_meta_policy
-from sb3_sbd.experiments.registry import check_task, get_method, hierarchical_kwargs, hyperparams, load_meta_run
+from sb3_sbd.experiments.registry import (
+    check_task,
+    get_method,
+    hierarchical_kwargs,
+    hyperparams,
+    load_meta_run,
+    skill_interval,
+)
 from sb3_sbd.experiments.ship import VERSIONED, effective_env_kwargs
 from sb3_sbd.experiments.shipped_meta import MODULAR_METHODS, meta_key
 from sb3_sbd.experiments.zoo import read_run
@@ -56,25 +63,25 @@ def method_of_run(task: str, config: dict[str, Any], env_kwargs: dict[str, Any])
     )
 
 
-def env_steps(run_dir: pathlib.Path, num_timesteps: int, skill_interval: int) -> int:
+def env_steps(run_dir: pathlib.Path, num_timesteps: int, interval: int) -> int:
     """
-    The env steps of ``num_timesteps`` meta steps: ``skill_interval`` each, less those an episode that ended inside
-    an interval did not take (from the run's Monitor files, which count env steps). Exact for a run that was not
-    resumed; for a resumed one, the episodes of the runs before it are not in its folder (at most
-    ``skill_interval - 1`` steps per episode too many, none at ``skill_interval`` 1).
+    The env steps of ``num_timesteps`` meta steps: ``interval`` (the skill interval T_low) each, less those an
+    episode that ended inside an interval did not take (from the run's Monitor files, which count env steps). Exact
+    for a run that was not resumed; for a resumed one, the episodes of the runs before it are not in its folder (at
+    most ``interval - 1`` steps per episode too many, none at ``interval`` 1).
 
     :raises ImportError: for a run with Monitor files, without pandas (the extra ``plots``), which reads them
     """
     monitors = sorted(run_dir.glob("*.monitor.csv"))
     if not monitors:
-        return num_timesteps * skill_interval
+        return num_timesteps * interval
     with needs_extra("plots", "env_steps (python -m sb3_sbd ship_meta)"):
         import pandas as pd
     short = 0
     for monitor in monitors:
         lengths = pd.read_csv(monitor, skiprows=1)["l"].to_numpy(dtype=np.int64)
-        short += int(np.sum(-lengths % skill_interval))
-    return num_timesteps * skill_interval - short
+        short += int(np.sum(-lengths % interval))
+    return num_timesteps * interval - short
 
 
 def ship_meta(
@@ -107,7 +114,7 @@ def ship_meta(
     env_id, wrapper, policy = load_meta_run(run_dir, model_file)
     result = evaluate_meta_policy(policy, compose(env_id, wrapper, env_kwargs), episodes, seed)
     hierarchical = hierarchical_kwargs(run.config)
-    skill_interval = int(hierarchical.get("skill_interval", DEFAULT_SKILL_INTERVAL))
+    interval = skill_interval(run.config)
     num_timesteps = int(policy.metadata["num_timesteps"])
     facts = {
         "task": task,
@@ -115,8 +122,8 @@ def ship_meta(
         "seed": run.args.get("seed"),
         "checkpoint": run.model.name,
         "num_timesteps": num_timesteps,
-        "env_steps": env_steps(run_dir, num_timesteps, skill_interval),
-        "skill_interval": skill_interval,
+        "env_steps": env_steps(run_dir, num_timesteps, interval),
+        "skill_interval": interval,
         "primitives": hierarchical["primitives"],
         "primitives_sha256": primitive_checksums(hierarchical["primitives"]),
     }

@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sb3_sbd.analysis.evaluation import SeedSummary, SuccessRate, format_table, plot_success_curves, primitive_training_steps
-from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
+from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.safe_yaml import load_yaml
 from sb3_sbd.common.save_util import training_progress
-from sb3_sbd.experiments.registry import METHODS, TASKS, hierarchical_kwargs, primitive_paths
+from sb3_sbd.experiments.registry import METHODS, TASKS, primitive_paths, skill_interval
 
 #: The paper's Table 1 (success rate, Bernoulli std of the pooled episodes), by the runner's method names.
 PAPER_TABLE_1: dict[str, dict[str, tuple[float, float]]] = {
@@ -149,9 +149,7 @@ def run_env_steps(run: pathlib.Path, task: str) -> int:
     run, whose steps are meta steps (an episode that ends inside an interval takes fewer; at most T_low - 1 each).
     """
     reached, _ = training_progress(run / f"{task}.zip")
-    hierarchical = hierarchical_kwargs(_saved_entry(run, task))
-    interval = int(hierarchical.get("skill_interval", DEFAULT_SKILL_INTERVAL)) if hierarchical else 1
-    return int(reached or 0) * interval
+    return int(reached or 0) * skill_interval(_saved_entry(run, task))
 
 
 def _steps(counts: Sequence[int]) -> str:

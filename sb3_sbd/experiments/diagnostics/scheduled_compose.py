@@ -30,12 +30,12 @@ import numpy as np
 from gymnasium.envs.mujoco import MujocoEnv
 
 import sb3_sbd
-from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL, positive_int
+from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.episodes import run_episode
 from sb3_sbd.envs.jaco import scene
 from sb3_sbd.experiments.diagnostics.composed_stages import ant_push_outcome, print_rates
 from sb3_sbd.experiments.recipes import SUFFIXES
-from sb3_sbd.experiments.registry import hierarchical_kwargs, hyperparams
+from sb3_sbd.experiments.registry import hierarchical_kwargs, hyperparams, skill_interval
 
 #: The tasks it schedules; their primitives are those of the task's entry in hyperparams/ppo.yml (ppo_modular.yml).
 TASKS = ("JacoPickPushPlace-v0", "JacoBarMoving-v0", "AntPush-v0")
@@ -75,12 +75,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--switch", type=positive_int, default=80, help="switch to place after this many steps in any case")
     parser.add_argument("--modular", action="store_true", help="use the diversity-0 twins (ppo_modular.yml's)")
     args = parser.parse_args(argv)
-    skills = hierarchical_kwargs(hyperparams("modular" if args.modular else "modular-sbd", args.env))
+    entry = hyperparams("modular" if args.modular else "modular-sbd", args.env)
+    skills = hierarchical_kwargs(entry)
     primitives = skills["primitives"]
     env = sb3_sbd.HierarchicalSkillEnv(
         gym.make(args.env),
         primitives,
-        skill_interval=int(skills.get("skill_interval", DEFAULT_SKILL_INTERVAL)),
+        skill_interval=skill_interval(entry),
         behavior=False,
         allow_other_agents=skills.get("allow_other_agents", False),  # Bar-Moving's left arm runs right-arm primitives
     )
