@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pathlib
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +15,7 @@ from test_hierarchical import reach_primitive
 from toy_envs import TwoPointReach
 
 from sb3_sbd.analysis.evaluation import (
+    RunLogs,
     SuccessRate,
     behavior_usage,
     bernoulli_std,
@@ -23,6 +25,7 @@ from sb3_sbd.analysis.evaluation import (
     primitive_training_steps,
     success_curve,
     summarize_seeds,
+    training_episodes,
 )
 from sb3_sbd.composition import FlatHybridAction, FrozenPrimitive, HierarchicalSkillEnv
 
@@ -113,6 +116,31 @@ def test_primitive_training_steps(tmp_path) -> None:
     unrecorded = FrozenPrimitive(pick.weights, pick.observation_space, pick.action_space, pick.latent_dim)
     with pytest.raises(ValueError, match="does not record"):
         primitive_training_steps([unrecorded])
+
+
+def write_monitor_csv(log_dir, lengths, successes) -> pathlib.Path:
+    log_dir.mkdir(parents=True)
+    rows = [f"0.0,{length},{i},{bool(s)}" for i, (length, s) in enumerate(zip(lengths, successes, strict=True))]
+    (log_dir / "0.monitor.csv").write_text("\n".join(['#{"t_start": 0.0}', "r,l,t,is_success", *rows]) + "\n")
+    return log_dir
+
+
+def test_a_resumed_runs_episodes_leave_out_those_taken_again(tmp_path) -> None:
+    # meta steps of T_low 4: the episodes of 10 env steps take 3 each, so a checkpoint at 6 follows the second
+    first = write_monitor_csv(tmp_path / "a", [10, 10, 10, 10], [True, False, True, True])
+    second = write_monitor_csv(tmp_path / "b", [7, 10], [False, True])
+    third = write_monitor_csv(tmp_path / "c", [9], [True])
+    logs = RunLogs((first, second, third), (6, 12), skill_interval=4)
+    episodes = training_episodes(logs)
+    assert list(episodes["l"]) == [10, 10, 7, 10, 9], "a's first two; b's two (2 + 3 meta steps from 6 to 12); c's"
+    steps, success = success_curve(logs, window=2)
+    np.testing.assert_array_equal(steps, [10, 20, 27, 37, 46])
+    np.testing.assert_allclose(success, [1.0, 0.5, 0.0, 0.5, 1.0])
+    assert len(training_episodes(RunLogs((first, second), (100,)))) == 6, "resumed after the last episode: all kept"
+    with pytest.raises(ValueError, match="3 folders need 2 resume points"):
+        RunLogs((first, second, third), (6,))
+    with pytest.raises(ValueError, match="go back"):
+        RunLogs((first, second, third), (12, 6))
 
 
 def write_monitor_run(log_dir, n_episodes: int, info_keywords=("is_success",)) -> None:

@@ -3,8 +3,10 @@ checkpoint, evaluated once at its end, into the table."""
 
 import pathlib
 
+import numpy as np
 import pytest
 
+from sb3_sbd.analysis.evaluation import training_episodes
 from sb3_sbd.experiments import methods, table
 from sb3_sbd.experiments.registry import METHODS, TASKS, hyperparams
 
@@ -40,7 +42,15 @@ def test_resume_continues_a_killed_run_from_its_newest_checkpoint_into_the_table
     assert table.main(["logs", "--out", "results.md", "--window", "1"]) == 0
     captured = capsys.readouterr()
     assert "| AntPush-v0 | Modular-SBD | 1 | 1 | " in (tmp_path / "results.md").read_text()
-    assert f"skipped {first}: no final model AntPush-v0.zip" in captured.err
+    assert f"skipped {first}: resumed in {second}, whose row and curve hold it" in captured.err
+    # the curve: the killed folder's episodes up to the checkpoint (one of its two), then the resumed folder's
+    logs = table.run_logs(second, "AntPush-v0")
+    assert logs.folders == (first, second) and logs.resumed_at == (40,) and logs.skill_interval == 5
+    lengths = training_episodes(first)["l"].to_numpy()
+    before = lengths[np.cumsum(-(-lengths // 5)) <= 40]  # episodes that ended within 40 meta steps of T_low 5
+    assert 0 < len(before) < len(lengths)
+    resumed = training_episodes(second)["l"].to_numpy()
+    np.testing.assert_array_equal(training_episodes(logs)["l"], np.concatenate([before, resumed]))
 
     assert methods.main([*TINY, "--resume"]) == 0
     assert f"finished already in {second}, skipped" in capsys.readouterr().out

@@ -12,8 +12,9 @@ import pytest
 import yaml
 from gymnasium import spaces
 
+from sb3_sbd.analysis.evaluation import success_curve
 from sb3_sbd.composition import FrozenPrimitive
-from sb3_sbd.experiments import methods, table
+from sb3_sbd.experiments import methods, table, zoo
 
 
 def fake_run(
@@ -24,13 +25,16 @@ def fake_run(
     evaluations: list[list[bool]],
     config: dict | None = None,
     steps: tuple[int, int] = (1000, 1000),
+    trained_agent: str = "",
 ) -> pathlib.Path:
     """
-    A run folder as RL Zoo writes it: evaluations.npz, a monitor file with is_success, the saved config, and a final
-    model whose JSON says it reached ``steps[0]`` of ``steps[1]`` (only those fields: the table reads nothing else).
+    A run folder as RL Zoo writes it: evaluations.npz, a monitor file with is_success, the saved arguments (``-i``
+    as ``trained_agent``) and config, and a final model whose JSON says it reached ``steps[0]`` of ``steps[1]``
+    (only those fields: the table reads nothing else).
     """
     run = root / method / methods.METHODS[method].algo / f"{task}_{run_id}"
     (run / task).mkdir(parents=True)
+    (run / task / "args.yml").write_text(yaml.dump({"env": task, "seed": 0, "trained_agent": trained_agent}))
     with zipfile.ZipFile(run / f"{task}.zip", "w") as archive:
         archive.writestr("data", json.dumps({"num_timesteps": steps[0], "_total_timesteps": steps[1]}))
     successes = np.array(evaluations, dtype=bool)
@@ -109,6 +113,45 @@ def test_interrupted_and_killed_runs_are_left_out(logs: pathlib.Path, capsys) ->
     skipped = "\n".join(runs.skipped)
     assert "AntPush-v0_1: its final model stopped at 2500 of 4000 steps: the run was interrupted" in skipped
     assert "AntPush-v0_2: no final model AntPush-v0.zip: the run did not finish" in skipped
+
+
+def test_a_resumed_run_is_one_row_and_one_curve(logs: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    """methods train --resume continues a stopped run in a new folder from the old one's checkpoint."""
+    stopped = fake_run(logs, "rl-sbd", "AntPush-v0", 1, [[True, False, True, False, True]])
+    (stopped / "AntPush-v0.zip").unlink()  # killed after its checkpoint at 300 steps and two more episodes
+    checkpoint = stopped / "checkpoint_300_steps.zip"
+    with zipfile.ZipFile(checkpoint, "w") as archive:
+        archive.writestr("data", json.dumps({"num_timesteps": 300, "_total_timesteps": 500}))
+    resumed = fake_run(logs, "rl-sbd", "AntPush-v0", 2, [[False, False]], steps=(500, 500), trained_agent=str(checkpoint))
+    runs = table.collect_runs(logs)
+    assert [run for run, _ in runs.results["rl-sbd"]["AntPush-v0"]] == [resumed], "one seed, from the resumed folder"
+    assert f"{stopped}: resumed in {resumed}, whose row and curve hold it" in runs.skipped
+    assert table.run_env_steps(resumed, "AntPush-v0") == 500
+    steps, success = success_curve(table.run_logs(resumed, "AntPush-v0"), window=5)
+    np.testing.assert_array_equal(steps, [100, 200, 300, 400, 500])  # the stopped folder's first three, then two
+    assert success[-1] == pytest.approx(2 / 5)
+
+
+def test_resume_chains_read_from_the_runs_arguments(tmp_path: pathlib.Path) -> None:
+    first = fake_run(tmp_path, "rl", "AntPush-v0", 1, [[True]])
+    assert zoo.resume_chain(first) == ([first], [])
+    outside = tmp_path / "pretrained.zip"  # -i of a model that is not in a run folder: a run of its own
+    outside.write_bytes(b"")
+    assert zoo.resumed_from(fake_run(tmp_path, "rl", "AntPush-v0", 2, [[True]], trained_agent=str(outside))) is None
+    gone = fake_run(tmp_path, "rl", "AntPush-v0", 3, [[True]], trained_agent=str(first / "checkpoint_9_steps.zip"))
+    with pytest.raises(FileNotFoundError, match=r"checkpoint_9_steps\.zip, which is gone"):
+        zoo.resume_chain(gone)
+    with pytest.raises(ValueError, match="not an RL Zoo run folder"):
+        zoo.resumed_from(tmp_path)
+    # two folders that name each other's checkpoints (copied by hand) would loop
+    for run, other in ((first, gone), (gone, first)):
+        with zipfile.ZipFile(run / "checkpoint_9_steps.zip", "w") as archive:
+            archive.writestr("data", json.dumps({"num_timesteps": 9}))
+        (run / "AntPush-v0" / "args.yml").write_text(
+            yaml.dump({"env": "AntPush-v0", "trained_agent": str(other / "checkpoint_9_steps.zip")})
+        )
+    with pytest.raises(ValueError, match="resume chain comes back"):
+        zoo.resume_chain(first)
 
 
 def test_modular_runs_are_charged_their_primitives_once(logs: pathlib.Path) -> None:

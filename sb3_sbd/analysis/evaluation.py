@@ -261,21 +261,68 @@ def primitive_training_steps(primitives: Iterable[Any]) -> int:
     return total
 
 
-def success_curve(log_dir: str | pathlib.Path, window: int = 100) -> tuple[np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class RunLogs:
+    """
+    The Monitor folders of one training run resumed into new folders (as RL Zoo's ``-i`` does), earliest first.
+    Folder ``i + 1`` resumed from a checkpoint that the run saved at ``resumed_at[i]`` training steps, so the
+    episodes of folder ``i`` that ended after it (those the resumed run took again) are left out. The episode a
+    checkpoint fell in is in neither folder (the resumed run starts a new one): its steps are not counted.
+
+    :param folders: the run's folders, earliest first
+    :param resumed_at: the training steps (``num_timesteps``) of each checkpoint resumed from, one fewer than folders
+    :param skill_interval: env steps per training step (T_low of a meta policy's run, whose Monitor under the
+        hierarchical env counts env steps; 1 where training steps are env steps)
+    """
+
+    folders: tuple[pathlib.Path, ...]
+    resumed_at: tuple[int, ...] = ()
+    skill_interval: int = 1
+
+    def __post_init__(self) -> None:
+        if len(self.resumed_at) != len(self.folders) - 1:
+            raise ValueError(f"{len(self.folders)} folders need {len(self.folders) - 1} resume points, got {self.resumed_at}")
+        if list(self.resumed_at) != sorted(self.resumed_at):
+            raise ValueError(f"The resume points {self.resumed_at} go back in training steps")
+
+
+def training_episodes(log: str | pathlib.Path | RunLogs) -> Any:
+    """
+    The training episodes of a run's Monitor files, in order, as SB3's ``load_results`` reads them (a pandas
+    DataFrame with ``r``, ``l``, ``t`` and the recorded info keywords); for a resumed run (:class:`RunLogs`) those of
+    each of its folders that ended before the run resumed from a later checkpoint.
+
+    :raises ImportError: without pandas (the extra ``plots``), which reads the Monitor files
+    """
+    with needs_extra("plots", "training_episodes"):
+        import pandas as pd
+    if not isinstance(log, RunLogs):
+        return load_results(str(log))
+    frames, start = [], 0
+    for folder, until in zip(log.folders, (*log.resumed_at, None), strict=True):
+        frame = load_results(str(folder))
+        if until is not None:
+            # training steps an episode took: ceil(l / T_low) meta steps for a meta policy's run
+            taken = np.cumsum(-(-frame["l"].to_numpy() // log.skill_interval))
+            frame = frame[taken <= until - start]
+            start = until
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def success_curve(log_dir: str | pathlib.Path | RunLogs, window: int = 100) -> tuple[np.ndarray, np.ndarray]:
     """
     Success rate of training episodes against env steps, from the ``Monitor`` files of a run.
 
     The Monitor must record ``is_success`` (``monitor_kwargs=dict(info_keywords=("is_success",))``) and wrap the
     base env, under the hierarchical env, so that episode lengths count env steps rather than meta steps.
 
-    :param log_dir: folder holding the run's ``*.monitor.csv`` files
+    :param log_dir: folder holding the run's ``*.monitor.csv`` files, or the folders of a resumed run
     :param window: number of episodes of the moving average
     :return: cumulative env steps at the end of each episode, and the moving success rate there
     :raises ImportError: without pandas (the extra ``plots``), which reads the Monitor files
     """
-    with needs_extra("plots", "success_curve"):
-        import pandas  # noqa: F401  (load_results reads the Monitor files with it)
-    data = load_results(str(log_dir))
+    data = training_episodes(log_dir)
     if "is_success" not in data.columns:
         raise ValueError(
             f"The Monitor files in {log_dir} have no is_success column: record it with "
@@ -287,7 +334,7 @@ def success_curve(log_dir: str | pathlib.Path, window: int = 100) -> tuple[np.nd
 
 
 def plot_success_curves(
-    runs: Mapping[str, Sequence[str | pathlib.Path]],
+    runs: Mapping[str, Sequence[str | pathlib.Path | RunLogs]],
     path: str | pathlib.Path,
     primitive_steps: Mapping[str, int] | None = None,
     window: int = 100,
@@ -300,7 +347,8 @@ def plot_success_curves(
     band of one standard deviation), each method's curve shifted right by the steps its primitives took to train.
     Training episodes act stochastically; a final deterministic evaluation can be marked at the curve's end.
 
-    :param runs: the log folders (one per seed) of each method, e.g. ``{"Modular-SBD": [...], "Modular": [...]}``
+    :param runs: the log folders (one per seed; a resumed run's as :class:`RunLogs`) of each method, e.g.
+        ``{"Modular-SBD": [...], "Modular": [...]}``
     :param path: the PNG file to write
     :param primitive_steps: env steps charged to each method before its first step (see
         :func:`primitive_training_steps`); methods not listed are charged nothing

@@ -12,7 +12,9 @@ writes the Markdown table, then one row per task and method with its seeds, the 
 figure, next to the runs (``logs/results.md``, or the file ``--out`` names), and one learning-curve PNG per task
 beside it (``logs/results_<task>.png``: training success rate against env steps, every method from step 0;
 ``--charge-primitives`` shifts the modular methods right by their primitives' training steps, as the paper's
-Figure 5 charges them). The method and task pairs without a finished run are listed under the table.
+Figure 5 charges them). The method and task pairs without a finished run are listed under the table. A run that
+``methods train --resume`` continued into a new folder from the stopped one's checkpoint counts once: its curve
+holds the stopped folder's episodes up to the checkpoint, then the new folder's.
 """
 
 from __future__ import annotations
@@ -26,11 +28,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sb3_sbd.analysis.evaluation import SeedSummary, SuccessRate, format_table, plot_success_curves, primitive_training_steps
+from sb3_sbd.analysis.evaluation import (
+    RunLogs,
+    SeedSummary,
+    SuccessRate,
+    format_table,
+    plot_success_curves,
+    primitive_training_steps,
+)
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.safe_yaml import load_yaml
 from sb3_sbd.common.save_util import training_progress
 from sb3_sbd.experiments.registry import METHODS, TASKS, primitive_paths, skill_interval
+from sb3_sbd.experiments.zoo import resume_chain
 
 #: The paper's Table 1 (success rate, Bernoulli std of the pooled episodes), by the runner's method names.
 PAPER_TABLE_1: dict[str, dict[str, tuple[float, float]]] = {
@@ -106,6 +116,8 @@ def collect_runs(log_folder: str | pathlib.Path) -> Runs:
     if not root.is_dir():
         raise FileNotFoundError(f"No log folder {root}")
     runs = Runs()
+    failed: list[tuple[pathlib.Path, str]] = []
+    continued: dict[pathlib.Path, pathlib.Path] = {}  # earlier folder of a resumed run -> the run's last folder
     for method, spec in METHODS.items():
         algo_dir = root / method / spec.algo
         found = sorted(algo_dir.iterdir()) if algo_dir.is_dir() else []
@@ -118,12 +130,24 @@ def collect_runs(log_folder: str | pathlib.Path) -> Runs:
             try:
                 result = last_evaluation(run)
                 check_finished(run, match["task"])
-                row.setdefault(match["task"], []).append((run, result))
-            except ValueError as e:
-                runs.skipped.append(f"{run}: {e}")
+                folders, _ = resume_chain(run)
+            except (ValueError, FileNotFoundError) as e:
+                failed.append((run, str(e)))
+                continue
+            continued.update((folder.resolve(), run) for folder in folders[:-1])
+            row.setdefault(match["task"], []).append((run, result))
         if row:
             runs.results[method] = {task: row[task] for task in TASKS if task in row}
+    for run, reason in failed:
+        later = continued.get(run.resolve())
+        runs.skipped.append(f"{run}: resumed in {later}, whose row and curve hold it" if later else f"{run}: {reason}")
     return runs
+
+
+def run_logs(run: pathlib.Path, task: str) -> RunLogs:
+    """A finished run's Monitor folders: its own, after those of the runs it was resumed from (``--resume``)."""
+    folders, resumed_at = resume_chain(run)
+    return RunLogs(tuple(folders), tuple(resumed_at), skill_interval(_saved_entry(run, task)))
 
 
 def _saved_entry(run: pathlib.Path, task: str) -> dict:
@@ -222,7 +246,9 @@ def plot_curves(
     """
     written = []
     for task in TASKS:
-        per_method = {METHODS[m].label: [run for run, _ in row[task]] for m, row in runs.results.items() if task in row}
+        per_method = {
+            METHODS[m].label: [run_logs(run, task) for run, _ in row[task]] for m, row in runs.results.items() if task in row
+        }
         if not per_method:
             continue
         charged = {

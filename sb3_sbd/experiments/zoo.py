@@ -110,6 +110,50 @@ def read_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> ZooR
     return ZooRun(args["env"], args, config, model, reached, target)
 
 
+def resumed_from(run_dir: str | pathlib.Path) -> tuple[pathlib.Path, int] | None:
+    """
+    Where a run folder's training resumed from: the run folder and the training steps of the checkpoint it was
+    given with ``-i`` (``--trained-agent``), as ``python -m sb3_sbd methods train --resume`` gives it; None for a
+    run from scratch or from a model that is not in an RL Zoo run folder.
+
+    :raises ValueError: when the folder is not an RL Zoo run folder
+    :raises FileNotFoundError: when the checkpoint it resumed from is gone (its step count is read from it)
+    """
+    args_files = list(pathlib.Path(run_dir).glob("*/args.yml"))
+    if len(args_files) != 1:
+        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
+    checkpoint = _yaml_dict(args_files[0]).get("trained_agent")
+    if not checkpoint:
+        return None
+    checkpoint = pathlib.Path(checkpoint)
+    if len(list(checkpoint.parent.glob("*/args.yml"))) != 1:
+        return None
+    if not checkpoint.is_file():
+        raise FileNotFoundError(f"{run_dir} resumed from {checkpoint}, which is gone: its step count is not known")
+    reached, _ = training_progress(checkpoint)
+    if reached is None:
+        raise ValueError(f"{checkpoint}, which {run_dir} resumed from, does not record its num_timesteps")
+    return checkpoint.parent, reached
+
+
+def resume_chain(run_dir: str | pathlib.Path) -> tuple[list[pathlib.Path], list[int]]:
+    """
+    The folders of a run resumed from checkpoints of earlier folders, earliest first, and the training steps of
+    each checkpoint resumed from (one fewer): ``([run_dir], [])`` for a run from scratch.
+
+    :raises ValueError: for a chain that comes back to a folder it passed
+    """
+    folders = [pathlib.Path(run_dir)]
+    steps: list[int] = []
+    while (previous := resumed_from(folders[0])) is not None:
+        folder, reached = previous
+        if any(folder.resolve() == seen.resolve() for seen in folders):
+            raise ValueError(f"{run_dir}'s resume chain comes back to {folder}")
+        folders.insert(0, folder)
+        steps.insert(0, reached)
+    return folders, steps
+
+
 def _yaml_dict(path: pathlib.Path) -> dict[str, Any]:
     data = load_yaml(path)
     if not isinstance(data, dict):
