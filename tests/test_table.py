@@ -127,6 +127,10 @@ def test_a_resumed_run_is_one_row_and_one_curve(logs: pathlib.Path, tmp_path: pa
     assert [run for run, _ in runs.results["rl-sbd"]["AntPush-v0"]] == [resumed], "one seed, from the resumed folder"
     assert f"{stopped}: resumed in {resumed}, whose row and curve hold it" in runs.skipped
     assert table.run_env_steps(resumed, "AntPush-v0") == 500
+    relative = fake_run(
+        logs, "rl-sbd", "AntPush-v0", 3, [[False]], trained_agent="logs/rl-sbd/joint_sbd/AntPush-v0_1/" + checkpoint.name
+    )
+    assert zoo.resumed_from(relative) == (stopped, 300), "a relative -i, read from another folder than the run's"
     steps, success = success_curve(table.run_logs(resumed, "AntPush-v0"), window=5)
     np.testing.assert_array_equal(steps, [100, 200, 300, 400, 500])  # the stopped folder's first three, then two
     assert success[-1] == pytest.approx(2 / 5)

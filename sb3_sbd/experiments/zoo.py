@@ -126,6 +126,9 @@ def resumed_from(run_dir: str | pathlib.Path) -> tuple[pathlib.Path, int] | None
     if not checkpoint:
         return None
     checkpoint = pathlib.Path(checkpoint)
+    sibling = pathlib.Path(run_dir).parent / checkpoint.parent.name / checkpoint.name
+    if not checkpoint.is_absolute() and not checkpoint.exists() and sibling.exists():
+        checkpoint = sibling  # a relative -i read from another working directory: methods train resumes from a sibling
     if len(list(checkpoint.parent.glob("*/args.yml"))) != 1:
         return None
     if not checkpoint.is_file():
