@@ -479,6 +479,7 @@ def test_ctrl_c_stops_the_whole_sweep_and_resume_runs_the_rest(tmp_path, monkeyp
             fake_run(argv, reached=100)
 
     monkeypatch.setattr(methods, "zoo_train", zoo_train)
+    before = signal.getsignal(signal.SIGINT)  # Python's default, or SIG_IGN under a shell's background job
     assert main(["train", "rl", "JacoBarMoving-v0", "-n", "100", "--seeds", "0", "1", "2"]) == 130
     assert len(trained) == 2, "the third run did not start"
     captured = capsys.readouterr()
@@ -488,7 +489,7 @@ def test_ctrl_c_stops_the_whole_sweep_and_resume_runs_the_rest(tmp_path, monkeyp
     assert "--resume skips the finished runs, resumes it from logs/rl/sac/JacoBarMoving-v0_2/checkpoint_30_steps.zip" in (
         captured.err
     )
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler, "Ctrl-C is the default again"
+    assert signal.getsignal(signal.SIGINT) is before, "Ctrl-C's handler is the one before the sweep again"
 
     trained.clear()
     assert main(["train", "rl", "JacoBarMoving-v0", "-n", "100", "--seeds", "0", "1", "2", "--resume"]) == 0

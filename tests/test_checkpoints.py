@@ -368,7 +368,16 @@ def start_zoo(tmp_path: pathlib.Path, conf: str, *args: str):
     command = [sys.executable, "-m", "rl_zoo3.cli", "train", "--algo", "sac_sbd", "--env", "Pendulum-v1", "-conf", conf]
     command += ["-f", "logs", "--seed", "0", *args]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(pathlib.Path(__file__).parents[1])}
-    return subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        command,
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        # a shell's background job starts with SIGINT ignored, which the child would inherit and Ctrl-C then not stop
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def wait_for_steps(process, run: pathlib.Path, steps: int, timeout: float = 300) -> int:
