@@ -92,14 +92,12 @@ def read_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> ZooR
     :raises FileNotFoundError: when the model file is missing (the final one: the run has not finished)
     """
     run_dir = pathlib.Path(run_dir)
-    args_files = list(run_dir.glob("*/args.yml"))
-    if len(args_files) != 1:
-        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
-    args = _yaml_dict(args_files[0])
-    config_file = args_files[0].parent / "config.yml"
+    args_file = _args_file(run_dir)
+    args = _yaml_dict(args_file)
+    config_file = args_file.parent / "config.yml"
     config = _yaml_dict(config_file) if config_file.is_file() else {}
     if not isinstance(args.get("env"), str):
-        raise ValueError(f"{args_files[0]} does not name the run's env")
+        raise ValueError(f"{args_file} does not name the run's env")
     model = run_dir / (model_file or f"{args['env']}.zip")
     if not model.is_file():
         if model_file:
@@ -119,17 +117,14 @@ def resumed_from(run_dir: str | pathlib.Path) -> tuple[pathlib.Path, int] | None
     :raises ValueError: when the folder is not an RL Zoo run folder
     :raises FileNotFoundError: when the checkpoint it resumed from is gone (its step count is read from it)
     """
-    args_files = list(pathlib.Path(run_dir).glob("*/args.yml"))
-    if len(args_files) != 1:
-        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
-    checkpoint = _yaml_dict(args_files[0]).get("trained_agent")
+    checkpoint = _yaml_dict(_args_file(pathlib.Path(run_dir))).get("trained_agent")
     if not checkpoint:
         return None
     checkpoint = pathlib.Path(checkpoint)
     sibling = pathlib.Path(run_dir).parent / checkpoint.parent.name / checkpoint.name
     if not checkpoint.is_absolute() and not checkpoint.exists() and sibling.exists():
         checkpoint = sibling  # a relative -i read from another working directory: methods train resumes from a sibling
-    if len(list(checkpoint.parent.glob("*/args.yml"))) != 1:
+    if len(_args_files(checkpoint.parent)) != 1:
         return None
     if not checkpoint.is_file():
         raise FileNotFoundError(f"{run_dir} resumed from {checkpoint}, which is gone: its step count is not known")
@@ -155,6 +150,21 @@ def resume_chain(run_dir: str | pathlib.Path) -> tuple[list[pathlib.Path], list[
         folders.insert(0, folder)
         steps.insert(0, reached)
     return folders, steps
+
+
+def _args_files(run_dir: pathlib.Path) -> list[pathlib.Path]:
+    """The ``<env>/args.yml`` files in a folder: one in an RL Zoo run folder."""
+    return list(run_dir.glob("*/args.yml"))
+
+
+def _args_file(run_dir: pathlib.Path) -> pathlib.Path:
+    """
+    :raises ValueError: when the folder is not an RL Zoo run folder
+    """
+    args_files = _args_files(run_dir)
+    if len(args_files) != 1:
+        raise ValueError(f"{run_dir} is not an RL Zoo run folder (expected one <env>/args.yml inside)")
+    return args_files[0]
 
 
 def _yaml_dict(path: pathlib.Path) -> dict[str, Any]:
