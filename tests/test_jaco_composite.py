@@ -140,3 +140,31 @@ def test_bar_moving_success_needs_the_pick_stage():
     move_object(env, "bar", bar + np.array([0.15 * np.cos(3.14), 0.15 * np.sin(3.14), 0.0]))  # slid there, never lifted
     _, _, terminated, _, info = env.step(np.zeros(18))
     assert not terminated and not info["is_success"] and not info["picked"]
+
+
+@pytest.mark.parametrize("degrees", [20.0, 40.0])
+def test_bar_moving_max_rotation_fails_a_bar_put_down_rotated(degrees):
+    """Rolled about its long axis the bar's ends stay on their targets: the reference's test passes, max_rotation not."""
+    results = []
+    for max_rotation in (None, np.radians(30)):
+        env = gym.make("JacoBarMoving-v0", max_rotation=max_rotation)
+        env.reset(seed=0)
+        freeze(env)
+        d = env.unwrapped.data
+        bar, quat = d.body("bar").xpos.copy(), d.body("bar").xquat.copy()
+        axis = d.geom("bar_right").xpos - d.geom("bar_left").xpos
+        move_object(env, "bar", bar + np.array([0, 0, 0.06]))
+        assert env.step(np.zeros(18))[4]["picked"]
+        roll, rolled = np.zeros(4), np.zeros(4)
+        mujoco.mju_axisAngle2Quat(roll, axis / np.linalg.norm(axis), np.radians(degrees))
+        mujoco.mju_mulQuat(rolled, roll, quat)
+        move_object(env, "bar", bar + np.array([0.15 * np.cos(3.14), 0.15 * np.sin(3.14), 0.01]), rolled)
+        _, _, terminated, _, info = env.step(np.zeros(18))
+        assert info["bar_rotation"] == pytest.approx(np.radians(degrees), abs=1e-6)
+        results.append(bool(info["is_success"]) and terminated)
+    assert results == [True, degrees < 30]
+
+
+def test_bar_moving_max_rotation_is_checked():
+    with pytest.raises(ValueError, match=r"max_rotation must be in \(0, pi\] radians"):
+        gym.make("JacoBarMoving-v0", max_rotation=45)

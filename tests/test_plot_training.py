@@ -5,8 +5,11 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from run_folders import checkpoint, zoo_folder
 
+from sb3_sbd.analysis.evaluation import RunLogs
 from sb3_sbd.experiments.diagnostics.plot_training import main, success_curve
+from sb3_sbd.experiments.registry import run_logs
 
 
 def write_monitor(folder, lengths, successes):
@@ -17,15 +20,22 @@ def write_monitor(folder, lengths, successes):
         frame.to_csv(file, index=False)
 
 
-def test_success_per_window_continues_a_resumed_run(tmp_path):
+def test_success_per_window_of_env_steps(tmp_path):
     write_monitor(tmp_path / "a", [100, 100, 50, 50], [False, False, True, False])
-    write_monitor(tmp_path / "b", [100, 100], [True, True])
-    steps, shares = success_curve([tmp_path / "a"], window=200)
+    steps, shares = success_curve(RunLogs((tmp_path / "a",)), window=200)
     np.testing.assert_array_equal(steps, [200, 400])
     np.testing.assert_allclose(shares, [0.0, 0.5])
-    steps, shares = success_curve([tmp_path / "a", tmp_path / "b"], window=200)
-    np.testing.assert_array_equal(steps, [200, 400, 600])
-    np.testing.assert_allclose(shares, [0.0, 2 / 3, 1.0])  # b starts at 300: its first episode ends at 400
+
+
+def test_a_resumed_run_continues_from_its_checkpoint(tmp_path, capsys):
+    """The stopped folder's episodes after the checkpoint were taken again by the resumed run: they are left out."""
+    first = zoo_folder(tmp_path / "AntPush-v0_1", [1000, 1000, 500, 500, 1000], [False, False, True, False, True])
+    second = zoo_folder(tmp_path / "AntPush-v0_2", [1000, 1000], [True, True], checkpoint(first / "c.zip", 3000))
+    steps, shares = success_curve(run_logs(second), window=2000)
+    np.testing.assert_array_equal(steps, [2000, 4000, 6000])
+    np.testing.assert_allclose(shares, [0.0, 2 / 3, 1.0])  # the second folder starts at 3000: its first ends at 4000
+    assert main([str(second), "--labels", "ant", "--window", "2000", "--out", str(tmp_path / "c.png")]) == 0
+    assert "ant: 2k 0.00, 4k 0.67, 6k 1.00" in capsys.readouterr().out
 
 
 def test_the_command_writes_its_figure_and_names_bad_folders(tmp_path):

@@ -8,7 +8,7 @@ import pytest
 
 from sb3_sbd.analysis.evaluation import training_episodes
 from sb3_sbd.experiments import methods, table
-from sb3_sbd.experiments.registry import METHODS, TASKS, hyperparams
+from sb3_sbd.experiments.registry import METHODS, TASKS, hyperparams, run_logs
 
 # two PPO rollouts of 40 meta steps (one Ant Push episode each, T_low 5), a checkpoint after each
 TINY = ["train", "modular-sbd", "AntPush-v0", "--seeds", "0", "-n", "80", "--eval-episodes", "1", "--n-evals", "1"]
@@ -44,7 +44,7 @@ def test_resume_continues_a_killed_run_from_its_newest_checkpoint_into_the_table
     assert "| AntPush-v0 | Modular-SBD | 1 | 1 | " in (tmp_path / "results.md").read_text()
     assert f"skipped {first}: resumed in {second}, whose row and curve hold it" in captured.err
     # the curve: the killed folder's episodes up to the checkpoint (one of its two), then the resumed folder's
-    logs = table.run_logs(second, "AntPush-v0")
+    logs = run_logs(second)
     assert logs.folders == (first, second) and logs.resumed_at == (40,) and logs.skill_interval == 5
     lengths = training_episodes(first)["l"].to_numpy()
     before = lengths[np.cumsum(-(-lengths // 5)) <= 40]  # episodes that ended within 40 meta steps of T_low 5

@@ -104,8 +104,9 @@ def test_no_primitive_path_runs_the_payload(hostile, tmp_path):
     config = {"env_wrapper": [{"sb3_sbd.composition.HierarchicalSkillEnv": {"primitives": {"a": [str(path)]}}}]}
     run = tmp_path / "meta_run"
     (run / "Task").mkdir(parents=True)
+    (run / "Task" / "args.yml").write_text(yaml.dump({"env": "Task"}))
     (run / "Task" / "config.yml").write_text(yaml.dump(OrderedDict(config)))
-    assert charged_steps(run, "Task") == 40 and not flag.exists()
+    assert charged_steps(run) == 40 and not flag.exists()
     # the payload is live: SB3's own load, for trusted files only, runs it (then fails on the spaces it replaced)
     with pytest.raises(ValueError, match="not a Gymnasium space"):
         SACSBD.load(path)

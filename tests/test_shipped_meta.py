@@ -11,6 +11,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import yaml
+from run_folders import checkpoint, zoo_folder
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -202,6 +203,16 @@ def test_env_steps_count_the_intervals_that_episodes_cut_short(tmp_path) -> None
     # 100 meta steps of 5 env steps, less 2 (13 = 2 x 5 + 3) and 3 (7 = 5 + 2) that the ends of episodes cut off
     assert env_steps(tmp_path, 100, 5) == 495
     assert env_steps(tmp_path, 100, 1) == 100
+
+
+def test_env_steps_of_a_resumed_run_count_the_folders_before_it(tmp_path) -> None:
+    """The episodes a run took before its checkpoint are in the folder it resumed from, the later ones taken again."""
+    config = {"env_wrapper": [{"sb3_sbd.composition.HierarchicalSkillEnv": {"skill_interval": 5}}]}
+    # 40 + 3 + 2 meta steps end at the checkpoint (45); the episode of 52 env steps ended after it
+    first = zoo_folder(tmp_path / "AntPush-v0_1", [200, 13, 7, 52], config=config)
+    second = zoo_folder(tmp_path / "AntPush-v0_2", [9], resumed_from=checkpoint(first / "c.zip", 45), config=config)
+    # 50 meta steps of 5 env steps, less 2 (13), 3 (7) and 1 (9) that the ends of episodes cut off
+    assert env_steps(second, 50, 5) == 244
 
 
 def test_task_slugs_are_distinct_and_readable() -> None:

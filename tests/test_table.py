@@ -15,6 +15,7 @@ from gymnasium import spaces
 from sb3_sbd.analysis.evaluation import success_curve
 from sb3_sbd.composition import FrozenPrimitive
 from sb3_sbd.experiments import methods, table, zoo
+from sb3_sbd.experiments.registry import run_logs
 
 
 def fake_run(
@@ -131,7 +132,7 @@ def test_a_resumed_run_is_one_row_and_one_curve(logs: pathlib.Path, tmp_path: pa
         logs, "rl-sbd", "AntPush-v0", 3, [[False]], trained_agent="logs/rl-sbd/joint_sbd/AntPush-v0_1/" + checkpoint.name
     )
     assert zoo.resumed_from(relative) == (stopped, 300), "a relative -i, read from another folder than the run's"
-    steps, success = success_curve(table.run_logs(resumed, "AntPush-v0"), window=5)
+    steps, success = success_curve(run_logs(resumed), window=5)
     np.testing.assert_array_equal(steps, [100, 200, 300, 400, 500])  # the stopped folder's first three, then two
     assert success[-1] == pytest.approx(2 / 5)
 
@@ -160,8 +161,8 @@ def test_resume_chains_read_from_the_runs_arguments(tmp_path: pathlib.Path) -> N
 
 def test_modular_runs_are_charged_their_primitives_once(logs: pathlib.Path) -> None:
     run = logs / "modular-sbd" / "ppo" / "JacoPickPushPlace-v0_1"
-    assert table.charged_steps(run, "JacoPickPushPlace-v0") == 800
-    assert table.charged_steps(logs / "marl" / "sac" / "AntPush-v0_1", "AntPush-v0") == 0
+    assert table.charged_steps(run) == 800
+    assert table.charged_steps(logs / "marl" / "sac" / "AntPush-v0_1") == 0
 
 
 @pytest.mark.parametrize("charge", [True, False, None])

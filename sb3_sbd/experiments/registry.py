@@ -14,11 +14,12 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from sb3_sbd.analysis.evaluation import RunLogs
 from sb3_sbd.common.checks import DEFAULT_SKILL_INTERVAL
 from sb3_sbd.composition.frozen_meta import FrozenMetaPolicy, freeze_meta_policy
 from sb3_sbd.composition.shipped import shipped_primitives
 from sb3_sbd.experiments.recipes import PrimitiveRecipe, find_recipe, log_folder, name_of_folder
-from sb3_sbd.experiments.zoo import hyperparams_dir, read_run, yml_entry
+from sb3_sbd.experiments.zoo import hyperparams_dir, is_run_folder, read_run, resume_chain, saved_config, yml_entry
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -102,6 +103,22 @@ def skill_interval(entry: dict[str, Any]) -> int:
     """
     hierarchical = hierarchical_kwargs(entry)
     return int(hierarchical.get("skill_interval", DEFAULT_SKILL_INTERVAL)) if hierarchical else 1
+
+
+def run_logs(run_dir: str | pathlib.Path) -> RunLogs:
+    """
+    The Monitor folders of a run: an RL Zoo run folder's own after those of the runs it was resumed from (``-i``, as
+    ``python -m sb3_sbd methods train --resume`` gives it), with the skill interval of its saved hyperparameters; a
+    folder of Monitor files that is no RL Zoo run folder on its own.
+
+    :raises FileNotFoundError: when a checkpoint the run resumed from is gone (the cut is read from it)
+    :raises ValueError: for a resume chain that comes back to a folder it passed
+    """
+    run_dir = pathlib.Path(run_dir)
+    if not is_run_folder(run_dir):
+        return RunLogs((run_dir,))
+    folders, resumed_at = resume_chain(run_dir)
+    return RunLogs(tuple(folders), tuple(resumed_at), skill_interval(saved_config(run_dir)))
 
 
 def with_primitives(entry: dict[str, Any], primitives: Mapping[str, Sequence[str]]) -> dict[str, Any]:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 import sb3_sbd
+from sb3_sbd.analysis.evaluation import training_episodes
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.save_util import write_manifest_entry
@@ -37,6 +38,7 @@ from sb3_sbd.experiments.registry import (
     hierarchical_kwargs,
     hyperparams,
     load_meta_run,
+    run_logs,
     skill_interval,
 )
 from sb3_sbd.experiments.ship import VERSIONED, effective_env_kwargs
@@ -66,22 +68,20 @@ def method_of_run(task: str, config: dict[str, Any], env_kwargs: dict[str, Any])
 def env_steps(run_dir: pathlib.Path, num_timesteps: int, interval: int) -> int:
     """
     The env steps of ``num_timesteps`` meta steps: ``interval`` (the skill interval T_low) each, less those an
-    episode that ended inside an interval did not take (from the run's Monitor files, which count env steps). Exact
-    for a run that was not resumed; for a resumed one, the episodes of the runs before it are not in its folder (at
-    most ``interval - 1`` steps per episode too many, none at ``interval`` 1).
+    episode that ended inside an interval did not take, from the run's Monitor files (which count env steps); for a
+    run resumed from a checkpoint, those of the folders it resumed from up to the checkpoint too. Exact: the episode
+    a checkpoint fell in did not end there, so its meta steps were whole.
 
     :raises ImportError: for a run with Monitor files, without pandas (the extra ``plots``), which reads them
+    :raises FileNotFoundError: when a checkpoint the run resumed from is gone
     """
-    monitors = sorted(run_dir.glob("*.monitor.csv"))
-    if not monitors:
+    logs = run_logs(run_dir)
+    if not any(any(folder.glob("*.monitor.csv")) for folder in logs.folders):
         return num_timesteps * interval
     with needs_extra("plots", "env_steps (python -m sb3_sbd ship_meta)"):
-        import pandas as pd
-    short = 0
-    for monitor in monitors:
-        lengths = pd.read_csv(monitor, skiprows=1)["l"].to_numpy(dtype=np.int64)
-        short += int(np.sum(-lengths % interval))
-    return num_timesteps * interval - short
+        import pandas  # noqa: F401  # training_episodes reads the Monitor files with it
+    lengths = training_episodes(logs)["l"].to_numpy(dtype=np.int64)
+    return num_timesteps * interval - int(np.sum(-lengths % interval))
 
 
 def ship_meta(

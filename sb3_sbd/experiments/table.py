@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sb3_sbd.analysis.evaluation import (
-    RunLogs,
     SeedSummary,
     SuccessRate,
     format_table,
@@ -37,10 +36,9 @@ from sb3_sbd.analysis.evaluation import (
     primitive_training_steps,
 )
 from sb3_sbd.common.checks import positive_int
-from sb3_sbd.common.safe_yaml import load_yaml
 from sb3_sbd.common.save_util import training_progress
-from sb3_sbd.experiments.registry import METHODS, TASKS, primitive_paths, skill_interval
-from sb3_sbd.experiments.zoo import resume_chain
+from sb3_sbd.experiments.registry import METHODS, TASKS, primitive_paths, run_logs, skill_interval
+from sb3_sbd.experiments.zoo import resume_chain, saved_config
 
 #: The paper's Table 1 (success rate, Bernoulli std of the pooled episodes), by the runner's method names.
 PAPER_TABLE_1: dict[str, dict[str, tuple[float, float]]] = {
@@ -144,26 +142,9 @@ def collect_runs(log_folder: str | pathlib.Path) -> Runs:
     return runs
 
 
-def run_logs(run: pathlib.Path, task: str) -> RunLogs:
-    """A finished run's Monitor folders: its own, after those of the runs it was resumed from (``--resume``)."""
-    folders, resumed_at = resume_chain(run)
-    return RunLogs(tuple(folders), tuple(resumed_at), skill_interval(_saved_entry(run, task)))
-
-
-def _saved_entry(run: pathlib.Path, task: str) -> dict:
-    """The hyperparameters RL Zoo saved with a run ({} when it saved none)."""
-    config = run / task / "config.yml"
-    if not config.is_file():
-        return {}
-    entry = load_yaml(config)  # RL Zoo's python tags read as plain data, nothing constructed
-    if not isinstance(entry, dict):
-        raise ValueError(f"{config} is not a YAML mapping")
-    return entry
-
-
-def charged_steps(run: pathlib.Path, task: str) -> int:
+def charged_steps(run: pathlib.Path) -> int:
     """The primitives' training steps of a modular run, from the primitives its saved config names (0 otherwise)."""
-    paths = primitive_paths(_saved_entry(run, task))
+    paths = primitive_paths(saved_config(run))
     return primitive_training_steps(paths) if paths else 0
 
 
@@ -173,7 +154,7 @@ def run_env_steps(run: pathlib.Path, task: str) -> int:
     run, whose steps are meta steps (an episode that ends inside an interval takes fewer; at most T_low - 1 each).
     """
     reached, _ = training_progress(run / f"{task}.zip")
-    return int(reached or 0) * skill_interval(_saved_entry(run, task))
+    return int(reached or 0) * skill_interval(saved_config(run))
 
 
 def _steps(counts: Sequence[int]) -> str:
@@ -247,12 +228,12 @@ def plot_curves(
     written = []
     for task in TASKS:
         per_method = {
-            METHODS[m].label: [run_logs(run, task) for run, _ in row[task]] for m, row in runs.results.items() if task in row
+            METHODS[m].label: [run_logs(run) for run, _ in row[task]] for m, row in runs.results.items() if task in row
         }
         if not per_method:
             continue
         charged = {
-            METHODS[m].label: charged_steps(row[task][0][0], task) if charge_primitives else 0
+            METHODS[m].label: charged_steps(row[task][0][0]) if charge_primitives else 0
             for m, row in runs.results.items()
             if task in row
         }

@@ -94,8 +94,7 @@ def read_run(run_dir: str | pathlib.Path, model_file: str | None = None) -> ZooR
     run_dir = pathlib.Path(run_dir)
     args_file = _args_file(run_dir)
     args = _yaml_dict(args_file)
-    config_file = args_file.parent / "config.yml"
-    config = _yaml_dict(config_file) if config_file.is_file() else {}
+    config = saved_config(run_dir)
     if not isinstance(args.get("env"), str):
         raise ValueError(f"{args_file} does not name the run's env")
     model = run_dir / (model_file or f"{args['env']}.zip")
@@ -124,7 +123,7 @@ def resumed_from(run_dir: str | pathlib.Path) -> tuple[pathlib.Path, int] | None
     sibling = pathlib.Path(run_dir).parent / checkpoint.parent.name / checkpoint.name
     if not checkpoint.is_absolute() and not checkpoint.exists() and sibling.exists():
         checkpoint = sibling  # a relative -i read from another working directory: methods train resumes from a sibling
-    if len(_args_files(checkpoint.parent)) != 1:
+    if not is_run_folder(checkpoint.parent):
         return None
     if not checkpoint.is_file():
         raise FileNotFoundError(f"{run_dir} resumed from {checkpoint}, which is gone: its step count is not known")
@@ -150,6 +149,21 @@ def resume_chain(run_dir: str | pathlib.Path) -> tuple[list[pathlib.Path], list[
         folders.insert(0, folder)
         steps.insert(0, reached)
     return folders, steps
+
+
+def is_run_folder(path: str | pathlib.Path) -> bool:
+    """Whether a folder is an RL Zoo run folder: one ``<env>/args.yml`` inside."""
+    return len(_args_files(pathlib.Path(path))) == 1
+
+
+def saved_config(run_dir: str | pathlib.Path) -> dict[str, Any]:
+    """
+    The hyperparameters RL Zoo saved with a run (``<env>/config.yml``; {} when it saved none), read as plain data.
+
+    :raises ValueError: when the folder is not an RL Zoo run folder
+    """
+    config_file = _args_file(pathlib.Path(run_dir)).parent / "config.yml"
+    return _yaml_dict(config_file) if config_file.is_file() else {}
 
 
 def _args_files(run_dir: pathlib.Path) -> list[pathlib.Path]:

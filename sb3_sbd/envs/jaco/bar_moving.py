@@ -47,17 +47,24 @@ class JacoBarMovingEnv(JacoTaskEnv, utils.EzPickle):
 
     ## Episode End
     Success (terminates): after the pick stage, both ends within 0.04 m (xy) of their targets and the bar less
-    than 0.02 m above its start height. No other termination; truncation: 100 steps.
+    than 0.02 m above its start height. No other termination; truncation: 100 steps. The test has no orientation
+    term (nor has the reference's), so a bar lifted, carried and dropped at the targets passes it; ``max_rotation``
+    adds one.
 
-    ``info`` also holds ``picked`` and ``arm_contact``.
+    ``info`` also holds ``picked``, ``arm_contact`` and ``bar_rotation``, the angle (radians) between the bar's
+    orientation and its start orientation.
 
+    :param max_rotation: when given, success also needs ``bar_rotation`` below it (radians; e.g. ``math.radians(30)``
+        tells a bar put down from one dropped on its side); None (default): the reference's test
     :param kwargs: ``frame_skip`` and the rendering arguments of :class:`~sb3_sbd.envs.jaco.task.JacoTaskEnv`
     """
 
     potential_terms = ("reward_reach", "reward_pick", "reward_move", "reward_place")
 
-    def __init__(self, **kwargs: Any) -> None:
-        utils.EzPickle.__init__(self, **kwargs)
+    def __init__(self, max_rotation: float | None = None, **kwargs: Any) -> None:
+        if max_rotation is not None and not 0.0 < max_rotation <= math.pi:
+            raise ValueError(f"max_rotation must be in (0, pi] radians (or None), got {max_rotation}")
+        utils.EzPickle.__init__(self, max_rotation=max_rotation, **kwargs)
         super().__init__(
             arms=["right", "left"],
             objects={"bar": (*scene.BAR_XY, scene.OBJECT_Z)},
@@ -73,6 +80,9 @@ class JacoBarMovingEnv(JacoTaskEnv, utils.EzPickle):
         self._grips = [grip_position(self, arm) for arm in scene.ARMS]
         self._ends = [d.geom_xpos[m.geom(f"bar_{arm}").id] for arm in scene.ARMS]
         self._bar = d.xpos[m.body("bar").id]
+        self._bar_quat = d.xquat[m.body("bar").id]
+        self._start_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self.max_rotation = max_rotation
         self._start_height = 0.0
         #: where each end piece goes (xy), and where the bar's centre goes (x, y, start height)
         self.targets = [np.zeros(2), np.zeros(2)]
@@ -82,6 +92,7 @@ class JacoBarMovingEnv(JacoTaskEnv, utils.EzPickle):
 
     def _start_task(self) -> None:
         self._start_height = float(self._bar[2])
+        self._start_quat = self._bar_quat.copy()
         self.targets = [end[:2] + np.array(MOVE) for end in self._ends]
         self.target = np.array([self._bar[0] + MOVE[0], self._bar[1] + MOVE[1], self._start_height])
         self._picked = self._placed = False
@@ -95,6 +106,8 @@ class JacoBarMovingEnv(JacoTaskEnv, utils.EzPickle):
         if self._picked and not self._placed:
             arrived = all(math.dist(end[:2], target) < ARRIVED for end, target in zip(self._ends, self.targets, strict=True))
             self._placed = arrived and float(self._bar[2]) - self._start_height < DOWN
+            if self._placed and self.max_rotation is not None:
+                self._placed = self.bar_rotation() < self.max_rotation
 
     def _potentials(self) -> dict[str, float]:
         if self._picked:
@@ -112,5 +125,10 @@ class JacoBarMovingEnv(JacoTaskEnv, utils.EzPickle):
     def _is_success(self) -> bool:
         return self._placed
 
+    def bar_rotation(self) -> float:
+        """The angle (radians) of the rotation from the bar's start orientation to its orientation now."""
+        cos_half = min(1.0, abs(float(np.dot(self._start_quat, self._bar_quat))))
+        return 2.0 * math.acos(cos_half)
+
     def _diagnostics(self) -> dict[str, Any]:
-        return {"arm_contact": self.arm_contact(), "picked": self._picked}
+        return {"arm_contact": self.arm_contact(), "picked": self._picked, "bar_rotation": self.bar_rotation()}

@@ -1,7 +1,8 @@
 """
 Training curves of RL Zoo runs from their Monitor files: the share of successful training episodes (stochastic
 actions) per window of env steps, one line per run, for runs of different lengths on one axis. A run resumed with
-``-i`` into a new folder is continued by naming both folders joined with ``+``.
+``-i`` into a new folder (``python -m sb3_sbd methods train --resume``) is named by its last folder: the folders it
+resumed from come first, up to the checkpoint each was resumed from.
 
     python -m sb3_sbd plot_training runs/sbd/sac_sbd/JacoPick-v0_1 runs/twin/sac_sbd/JacoPick-v0_1 \\
         --labels "pick, lambda_2 0.01" "pick, lambda_2 0" --out docs/img/training_pick.png
@@ -16,32 +17,28 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sb3_sbd.analysis.evaluation import RunLogs, training_episodes
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.extras import needs_extra
+from sb3_sbd.experiments.registry import run_logs
 
 
-def success_curve(run_dirs: Sequence[pathlib.Path], window: int) -> tuple[np.ndarray, np.ndarray]:
+def success_curve(log: RunLogs, window: int) -> tuple[np.ndarray, np.ndarray]:
     """
-    (window ends in env steps, share of successful episodes that ended in each window) of the runs' Monitor files,
-    the later runs continuing the step count of the earlier ones.
+    (window ends in env steps, share of successful episodes that ended in each window) of a run's Monitor files, a
+    resumed run's folders joined at the checkpoints it resumed from.
 
     :raises ImportError: without pandas (the extra ``plots``)
     """
     with needs_extra("plots", "python -m sb3_sbd plot_training"):
-        import pandas as pd
-    frames, offset = [], 0
-    for run_dir in run_dirs:
-        monitors = sorted(run_dir.glob("*.monitor.csv"))
-        if not monitors:
-            raise FileNotFoundError(f"{run_dir} holds no *.monitor.csv: is it an RL Zoo run folder?")
-        frame = pd.concat(pd.read_csv(path, skiprows=1) for path in monitors)
-        if "is_success" not in frame:
-            raise ValueError(f"{run_dir}'s Monitor did not record is_success (monitor_kwargs info_keywords)")
-        frame["end"] = offset + frame["l"].cumsum()
-        offset = int(frame["end"].iloc[-1])
-        frames.append(frame)
-    episodes = pd.concat(frames)
-    bins = (episodes["end"] - 1) // window
+        import pandas  # noqa: F401  # training_episodes reads the Monitor files with it
+    for folder in log.folders:
+        if not any(folder.glob("*.monitor.csv")):
+            raise FileNotFoundError(f"{folder} holds no *.monitor.csv: is it an RL Zoo run folder?")
+    episodes = training_episodes(log)
+    if "is_success" not in episodes:
+        raise ValueError(f"{log.folders[-1]}'s Monitor did not record is_success (monitor_kwargs info_keywords)")
+    bins = (np.cumsum(episodes["l"].to_numpy()) - 1) // window
     shares = episodes.groupby(bins)["is_success"].mean()
     return (shares.index.to_numpy() + 1) * window, shares.to_numpy(dtype=float)
 
@@ -50,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_sbd plot_training", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("runs", nargs="+", help="RL Zoo run folders; join a run and its resumed folder with +")
+    parser.add_argument("runs", nargs="+", help="RL Zoo run folders (a resumed run's last)")
     parser.add_argument("--labels", nargs="*", default=None, help="one label per run (default: the folder names)")
     parser.add_argument("--window", type=positive_int, default=10_000, help="env steps per point (default 10000)")
     parser.add_argument("--title", default="training success (stochastic actions)")
@@ -66,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for run, label in zip(args.runs, labels, strict=True):
-        steps, shares = success_curve([pathlib.Path(part) for part in run.split("+")], args.window)
+        steps, shares = success_curve(run_logs(run), args.window)
         ax.plot(steps, shares, marker=".", label=label)
         print(f"{label}: " + ", ".join(f"{s // 1000}k {v:.2f}" for s, v in zip(steps, shares, strict=True)))
     ax.set_xlabel("env steps")
