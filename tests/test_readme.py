@@ -118,16 +118,22 @@ def test_the_rl_zoo_quick_start_as_written(tmp_path, monkeypatch, capsys):
     run_zoo_command(commands[0], monkeypatch)
     out = capsys.readouterr().out
     assert "sac_sbd.yml" in out, "the package's hyperparameter file is the default config"
-    assert (runs / "JacoPick-v0_1" / "checkpoint_300_steps.zip").is_file()
+    # SAC-SBD trains after whole episodes: the run ends at 300 steps, or past it when an episode ended early
+    reached, _ = training_progress(runs / "JacoPick-v0_1" / "JacoPick-v0.zip")
+    assert reached is not None and 300 <= reached < 400
+    assert (runs / "JacoPick-v0_1" / f"checkpoint_{reached}_steps.zip").is_file()
 
     run_zoo_command(commands[1], monkeypatch)
     out = capsys.readouterr().out
-    assert "Resuming from the newest checkpoint of logs/sac_sbd/JacoPick-v0_1: checkpoint_300_steps.zip" in out
-    assert "at step 300: -n (or the yml's n_timesteps) is the run's total, so 200 steps are left to the target of 500" in out
+    assert f"Resuming from the newest checkpoint of logs/sac_sbd/JacoPick-v0_1: checkpoint_{reached}_steps.zip" in out
+    left = f"{500 - reached} steps are left to the target of 500"
+    assert f"at step {reached}: -n (or the yml's n_timesteps) is the run's total, so {left}" in out
     assert "The resumed run writes to logs/sac_sbd/JacoPick-v0_2" in out
-    assert training_progress(runs / "JacoPick-v0_2" / "JacoPick-v0.zip") == (500, 500)
+    final, target = training_progress(runs / "JacoPick-v0_2" / "JacoPick-v0.zip")
+    assert target == 500 and final is not None and 500 <= final < 600
     monitor = (runs / "JacoPick-v0_2" / "0.monitor.csv").read_text().splitlines()[2:]
-    assert sum(int(line.split(",")[1]) for line in monitor) <= 200, "the resumed run trained 200 steps, not 500"
+    trained = sum(int(line.split(",")[1]) for line in monitor)
+    assert trained <= final - reached, f"the resumed run trained {final - reached} steps from the checkpoint, not 500"
 
     run_zoo_command(commands[2], monkeypatch)
     captured = capsys.readouterr()
