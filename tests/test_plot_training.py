@@ -36,6 +36,9 @@ def test_a_resumed_run_continues_from_its_checkpoint(tmp_path, capsys):
     np.testing.assert_allclose(shares, [0.0, 2 / 3, 1.0])  # the second folder starts at 3000: its first ends at 4000
     assert main([str(second), "--labels", "ant", "--window", "2000", "--out", str(tmp_path / "c.png")]) == 0
     assert "ant: 2k 0.00, 4k 0.67, 6k 1.00" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main([f"{first}+{second}", "--out", str(tmp_path / "c.png")])
+    assert "name a resumed run by its last folder" in capsys.readouterr().err
 
 
 def test_the_command_writes_its_figure_and_names_bad_folders(tmp_path):

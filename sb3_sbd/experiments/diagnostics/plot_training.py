@@ -56,6 +56,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     labels = args.labels or args.runs
     if len(labels) != len(args.runs):
         parser.error(f"--labels needs one label per run: {len(args.runs)} runs, {len(labels)} labels")
+    for run in args.runs:
+        if "+" in run and not pathlib.Path(run).exists():
+            parser.error(f"{run}: name a resumed run by its last folder (the folders before it are found), not a+b")
     with needs_extra("plots", "python -m sb3_sbd plot_training"):
         import matplotlib
 
