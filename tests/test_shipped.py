@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from run_folders import checkpoint, zoo_folder
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_sbd
@@ -42,6 +43,16 @@ def test_training_time_is_the_checkpoints_not_the_runs(tmp_path):
     assert training_seconds(tmp_path, 300) == 20.0, "the first episode that ends at or after the checkpoint"
     assert training_seconds(tmp_path, 10_000) == 35.0, "past the log's end: the run's time"
     assert training_seconds(tmp_path / "nowhere", 200) is None
+
+
+def test_training_time_of_a_resumed_run_adds_the_folders_before_it(tmp_path):
+    """Up to its last episode before the checkpoint the stopped folder's time counts, then the resumed folder's."""
+    first = zoo_folder(tmp_path / "JacoPush-v0_1", [100, 100, 100], env_id="JacoPush-v0")  # ends at t 0, 1, 2
+    resumed_from = checkpoint(first / "c.zip", 250)
+    second = zoo_folder(tmp_path / "JacoPush-v0_2", [100, 100], resumed_from=resumed_from, env_id="JacoPush-v0")
+    assert training_seconds(second, 400) == 1.0 + 1.0, "200 steps (t 1) before the checkpoint at 250, then 150 more"
+    assert training_seconds(second, 200) == 1.0, "a target before the checkpoint: the stopped folder's time"
+    assert training_seconds(first, 400) == 2.0, "the stopped folder alone: its time"
 
 
 def test_ship_writes_file_and_manifest(zoo_run, tmp_path, monkeypatch):

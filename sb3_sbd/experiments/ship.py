@@ -23,7 +23,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.monitor import Monitor, load_results
 
 import sb3_sbd
 from sb3_sbd.analysis.diversity import held_out_diversity
@@ -35,6 +35,7 @@ from sb3_sbd.composition.frozen import FrozenPrimitive
 from sb3_sbd.composition.shipped import MANIFEST, PRIMITIVES_DIR, file_sha256
 from sb3_sbd.envs.agents import get_agents
 from sb3_sbd.experiments.recipes import check_run
+from sb3_sbd.experiments.registry import run_logs
 from sb3_sbd.experiments.zoo import read_run
 
 VERSIONED = ("stable-baselines3", "gymnasium", "mujoco", "torch", "numpy")
@@ -64,18 +65,29 @@ def run_facts(run_dir: pathlib.Path, checkpoint: str | None = None) -> dict[str,
 def training_seconds(run_dir: pathlib.Path, steps: int) -> float | None:
     """
     Wall-clock seconds the run took to reach ``steps`` env steps (a checkpoint's, not the run's end): the Monitor time
-    of the first episode that ends at or after it, or None without a Monitor log.
+    of the first episode that ends at or after it, or None without a Monitor log. A run resumed from a checkpoint
+    (``-i``) adds the time its earlier folders took up to their last episode before the checkpoint.
 
     :raises ImportError: for a run with a Monitor log, without pandas (the extra ``plots``), which reads it
+    :raises FileNotFoundError: when a checkpoint the run resumed from is gone
     """
-    monitors = sorted(run_dir.glob("*.monitor.csv"))
-    if not monitors:
+    logs = run_logs(run_dir)
+    if not any(any(folder.glob("*.monitor.csv")) for folder in logs.folders):
         return None
     with needs_extra("plots", "training_seconds (python -m sb3_sbd ship)"):
-        import pandas as pd
-    episodes = pd.read_csv(monitors[0], skiprows=1)
-    reached = episodes["l"].cumsum() >= steps
-    return float(episodes["t"][reached].iloc[0] if reached.any() else episodes["t"].iloc[-1])
+        import pandas  # noqa: F401  # load_results reads the Monitor files with it
+    seconds, start = 0.0, 0
+    for folder, until in zip(logs.folders, (*logs.resumed_at, None), strict=True):
+        episodes = load_results(str(folder))  # times from the folder's start
+        ends = start + episodes["l"].cumsum()
+        if until is None or steps <= until:  # reached in this folder
+            reached = ends >= steps
+            seconds += float(episodes["t"][reached].iloc[0] if reached.any() else episodes["t"].iloc[-1])
+            break
+        before = episodes["t"][ends <= until]
+        seconds += float(before.iloc[-1]) if len(before) else 0.0
+        start = until
+    return seconds
 
 
 def effective_env_kwargs(args: dict[str, Any], config: dict[str, Any]) -> dict[str, Any]:
