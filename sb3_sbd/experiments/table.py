@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sb3_sbd.analysis.evaluation import (
+    RunLogs,
     SeedSummary,
     SuccessRate,
     format_table,
@@ -38,7 +39,7 @@ from sb3_sbd.analysis.evaluation import (
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.save_util import training_progress
 from sb3_sbd.experiments.registry import METHODS, TASKS, primitive_paths, run_logs, skill_interval
-from sb3_sbd.experiments.zoo import resume_chain, saved_config
+from sb3_sbd.experiments.zoo import saved_config
 
 #: The paper's Table 1 (success rate, Bernoulli std of the pooled episodes), by the runner's method names.
 PAPER_TABLE_1: dict[str, dict[str, tuple[float, float]]] = {
@@ -70,10 +71,12 @@ class Runs:
 
     :param results: ``{method: {task: [(run folder, last evaluation), ...]}}``, methods and tasks in Table 1's order
     :param skipped: runs left out, with the reason
+    :param logs: each finished run's Monitor folders (a resumed run's with those it resumed from)
     """
 
     results: dict[str, dict[str, list[tuple[pathlib.Path, SuccessRate]]]] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)
+    logs: dict[pathlib.Path, RunLogs] = field(default_factory=dict)
 
 
 def last_evaluation(run: pathlib.Path) -> SuccessRate:
@@ -128,11 +131,12 @@ def collect_runs(log_folder: str | pathlib.Path) -> Runs:
             try:
                 result = last_evaluation(run)
                 check_finished(run, match["task"])
-                folders, _ = resume_chain(run)
+                logs = run_logs(run)
             except (ValueError, FileNotFoundError) as e:
                 failed.append((run, str(e)))
                 continue
-            continued.update((folder.resolve(), run) for folder in folders[:-1])
+            continued.update((folder.resolve(), run) for folder in logs.folders[:-1])
+            runs.logs[run] = logs
             row.setdefault(match["task"], []).append((run, result))
         if row:
             runs.results[method] = {task: row[task] for task in TASKS if task in row}
@@ -228,7 +232,7 @@ def plot_curves(
     written = []
     for task in TASKS:
         per_method = {
-            METHODS[m].label: [run_logs(run) for run, _ in row[task]] for m, row in runs.results.items() if task in row
+            METHODS[m].label: [runs.logs[run] for run, _ in row[task]] for m, row in runs.results.items() if task in row
         }
         if not per_method:
             continue
