@@ -48,3 +48,11 @@ def test_the_command_writes_its_figure_and_names_bad_folders(tmp_path):
     assert out.stat().st_size > 0
     with pytest.raises(FileNotFoundError, match=r"no \*\.monitor\.csv"):
         main([str(tmp_path), "--out", str(out)])
+
+
+def test_a_folder_of_a_resumed_run_without_monitor_files_is_named(tmp_path):
+    first = zoo_folder(tmp_path / "AntPush-v0_1", [1000, 1000], [False, True])
+    second = zoo_folder(tmp_path / "AntPush-v0_2", [1000], [True], checkpoint(first / "c.zip", 2000))
+    (first / "0.monitor.csv").unlink()
+    with pytest.raises(FileNotFoundError, match=r"AntPush-v0_1 holds no \*\.monitor\.csv"):
+        success_curve(run_logs(second), window=1000)

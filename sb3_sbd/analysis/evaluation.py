@@ -286,6 +286,11 @@ class RunLogs:
             raise ValueError(f"The resume points {self.resumed_at} go back in training steps")
 
 
+def has_monitor_files(folder: str | pathlib.Path) -> bool:
+    """Whether a folder holds Monitor files (``*.monitor.csv``, as RL Zoo's runs name them)."""
+    return any(pathlib.Path(folder).glob("*.monitor.csv"))
+
+
 def training_episodes(log: str | pathlib.Path | RunLogs) -> Any:
     """
     The training episodes of a run's Monitor files, in order, as SB3's ``load_results`` reads them (a pandas

@@ -27,7 +27,7 @@ from stable_baselines3.common.monitor import Monitor, load_results
 
 import sb3_sbd
 from sb3_sbd.analysis.diversity import held_out_diversity
-from sb3_sbd.analysis.evaluation import PrimitivePolicy, SuccessRate, evaluate_success
+from sb3_sbd.analysis.evaluation import PrimitivePolicy, SuccessRate, evaluate_success, has_monitor_files
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.save_util import read_zip_json, write_manifest_entry
@@ -72,7 +72,7 @@ def training_seconds(run_dir: pathlib.Path, steps: int) -> float | None:
     :raises FileNotFoundError: when a checkpoint the run resumed from is gone
     """
     logs = run_logs(run_dir)
-    if not any(any(folder.glob("*.monitor.csv")) for folder in logs.folders):
+    if not any(map(has_monitor_files, logs.folders)):
         return None
     with needs_extra("plots", "training_seconds (python -m sb3_sbd ship)"):
         import pandas  # noqa: F401  # load_results reads the Monitor files with it

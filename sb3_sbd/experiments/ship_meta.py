@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 import sb3_sbd
-from sb3_sbd.analysis.evaluation import training_episodes
+from sb3_sbd.analysis.evaluation import has_monitor_files, training_episodes
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.common.save_util import write_manifest_entry
@@ -76,7 +76,7 @@ def env_steps(run_dir: pathlib.Path, num_timesteps: int, interval: int) -> int:
     :raises FileNotFoundError: when a checkpoint the run resumed from is gone
     """
     logs = run_logs(run_dir)
-    if not any(any(folder.glob("*.monitor.csv")) for folder in logs.folders):
+    if not any(map(has_monitor_files, logs.folders)):
         return num_timesteps * interval
     with needs_extra("plots", "env_steps (python -m sb3_sbd ship_meta)"):
         import pandas  # noqa: F401  # training_episodes reads the Monitor files with it

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from sb3_sbd.analysis.evaluation import RunLogs, training_episodes
+from sb3_sbd.analysis.evaluation import RunLogs, has_monitor_files, training_episodes
 from sb3_sbd.common.checks import positive_int
 from sb3_sbd.common.extras import needs_extra
 from sb3_sbd.experiments.registry import run_logs
@@ -33,7 +33,7 @@ def success_curve(log: RunLogs, window: int) -> tuple[np.ndarray, np.ndarray]:
     with needs_extra("plots", "python -m sb3_sbd plot_training"):
         import pandas  # noqa: F401  # training_episodes reads the Monitor files with it
     for folder in log.folders:
-        if not any(folder.glob("*.monitor.csv")):
+        if not has_monitor_files(folder):
             raise FileNotFoundError(f"{folder} holds no *.monitor.csv: is it an RL Zoo run folder?")
     episodes = training_episodes(log)
     if "is_success" not in episodes:
